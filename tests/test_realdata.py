@@ -16,7 +16,7 @@ from scipy.signal import resample_poly
 from faultgen.bearing import get_bearing
 from faultgen.errors import FaultgenError, ParameterError
 from faultgen.features import time_features
-from faultgen.realdata import (CWRU_FILES, G, IN, import_cwru, import_mfpt, read_rows, write_rows)
+from faultgen.realdata import (CWRU_FILES, G, IN, fault_label, import_cwru, import_mfpt, read_rows, write_rows)
 from faultgen.schema import CORE_COLUMNS, SCHEMA_VERSION
 
 REPO = Path(__file__).resolve().parents[1]
@@ -225,6 +225,10 @@ def test_write_read_rows_roundtrip(tmp_path):
 
 
 # -- the real files --------------------------------------------------------------------------------
+#: index.csv's fault names -> faultgen's (written out here, independently of the importer).
+INDEX_FAULT = {"normal": "healthy", "outer_race": "outer", "inner_race": "inner", "ball": "ball"}
+
+
 def _index():
     with open(REAL / "index.csv", newline="") as f:
         return list(csv.DictReader(f))
@@ -239,7 +243,8 @@ def test_real_cwru_files_match_index():
         assert r["fs"] == float(e["fs_hz"]), e["path"]
         assert r["rpm"] == float(e["shaft_rpm_in_file"]) and r["rpm_source"] == "file"
         assert r["accel"].size == int(e["n_samples"])
-        assert r["label"] == (0 if e["fault"] == "normal" else 1)
+        assert r["fault"] == INDEX_FAULT[e["fault"]], e["path"]
+        assert r["label"] == fault_label(r["fault"])
         assert r["faulty_bearing"] == e["faulty_bearing"]
         rms_g = float(np.std(r["accel"].astype(float))) / G  # index.csv: rms about the mean
         assert rms_g == pytest.approx(float(e["de_rms"]), rel=2e-3)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -232,13 +233,21 @@ def test_import_shared_realdata(realdata):
     rows = import_realdata(realdata)
     cwru = [r for r in rows if r["dataset"] == "cwru"]
     mfpt = [r for r in rows if r["dataset"] == "mfpt"]
-    assert len(cwru) == 13 and len(mfpt) == 1
+    with open(Path(realdata) / "index.csv", newline="") as f:
+        index = list(csv.DictReader(f))
+    expected = {int(Path(e["path"]).stem): e for e in index if e["dataset"] == "CWRU"}
+    assert len(cwru) == len(expected) and len(mfpt) == sum(e["dataset"] == "MFPT" for e in index)
     by = {r["file_number"]: r for r in cwru}
-    assert set(by) == {97, 130, 131, 132, 133, 197, 198, 199, 200, 234, 235, 236, 237}
+    assert set(by) == set(expected)
+    assert {97, 130, 105, 222} <= set(by)  # healthy, outer, inner, ball: each kind is present
+    names = {"normal": "healthy", "outer_race": "outer", "inner_race": "inner", "ball": "ball"}
+    for n, e in expected.items():
+        assert by[n]["fault"] == names[e["fault"]], n
+        assert by[n]["fs"] == float(e["fs_hz"]) and by[n]["channel"] == "DE"
+        if e["fault_size_in"]:
+            assert by[n]["fault_size_in"] == pytest.approx(float(e["fault_size_in"]))
     assert by[97]["label"] == 0 and by[97]["fs"] == 48000.0
-    for n in set(by) - {97}:
-        assert by[n]["label"] == 1 and by[n]["fs"] == 12000.0 and by[n]["channel"] == "DE"
-    assert by[130]["fault_size_in"] == pytest.approx(0.007)
-    assert by[200]["fault_size_in"] == pytest.approx(0.014)
-    assert by[237]["fault_size_in"] == pytest.approx(0.021)
+    assert by[130]["label"] == 1 and by[130]["fault_size_in"] == pytest.approx(0.007)
+    assert by[105]["fault"] == "inner" and by[105]["fault_size_in"] == pytest.approx(0.007)
+    assert by[222]["fault"] == "ball" and by[222]["fault_size_in"] == pytest.approx(0.021)
     assert mfpt[0]["label"] == -1 and mfpt[0]["fs"] == 48828.0
