@@ -26,7 +26,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_generate.py
 
 figures: $(STAMP)
-	$(PY) -m faultgen.figures --out figures
+	$(PY) -m faultgen.physics.figures --out figures
 
 datasets/default/manifest.json: $(STAMP) datasets/default.toml
 	$(FG) generate datasets/default.toml --out datasets/default

@@ -11,7 +11,7 @@ import time
 
 from torch.utils.data import DataLoader
 
-from faultgen.data import ShardDataset
+from faultgen.dataset.loader import ShardDataset
 
 
 def main(root="datasets/default", channel="ay"):

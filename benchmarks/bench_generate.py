@@ -11,8 +11,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from faultgen.generate import generate
-from faultgen.recipe import Recipe
+from faultgen.dataset.generate import generate
+from faultgen.dataset.recipe import Recipe
 
 
 def main(argv=None):
@@ -36,7 +36,7 @@ def main(argv=None):
         import torch
         from torch.utils.data import DataLoader
 
-        from faultgen.data import ShardDataset
+        from faultgen.dataset.loader import ShardDataset
 
         ds = ShardDataset(tmp / "j1", "train", window=2048, hop=1024)
         for workers in (0, 2):

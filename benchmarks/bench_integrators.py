@@ -19,9 +19,9 @@ import time
 
 import numpy as np
 
-from faultgen.reference import solve_reference
-from faultgen.scenario import Scenario
-from faultgen.simulate import DISP_SCALE, VEL_SCALE, build_system, defect_events, integrate
+from faultgen.physics.reference import solve_reference
+from faultgen.physics.scenario import Scenario
+from faultgen.physics.simulate import DISP_SCALE, VEL_SCALE, build_system, defect_events, integrate
 
 
 def timed(fn, repeat=1):
@@ -42,10 +42,10 @@ def startup(cmd_env):
 
 
 def peak_memory_10s():
-    code = ("import resource;from faultgen.scenario import Scenario;from faultgen.simulate import simulate;"
+    code = ("import resource;from faultgen.physics.scenario import Scenario;from faultgen.physics.simulate import simulate;"
             "r=simulate(Scenario(fault='outer',duration=10.0));"
             "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)")
-    base = ("import resource,numpy,scipy,numba,pyarrow;import faultgen.simulate;"
+    base = ("import resource,numpy,scipy,numba,pyarrow;import faultgen.physics.simulate;"
             "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)")
     full = int(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout)
     imp = int(subprocess.run([sys.executable, "-c", base], capture_output=True, text=True, check=True).stdout)

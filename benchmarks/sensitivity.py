@@ -8,8 +8,8 @@ over the whole second, and the relative differences of the RMS and of the 1–5 
 """
 import numpy as np
 
-from faultgen.scenario import Scenario
-from faultgen.simulate import simulate
+from faultgen.physics.scenario import Scenario
+from faultgen.physics.simulate import simulate
 
 
 def bpfo_amplitudes(rec, ch="y"):

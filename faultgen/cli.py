@@ -20,15 +20,15 @@ def _floats(text):
 
 
 def cmd_frequencies(a):
-    from .bearing import get_bearing
+    from faultgen.physics.bearing import get_bearing
 
     freqs = get_bearing(a.bearing).frequencies(a.rpm)
     print(json.dumps(freqs, indent=2))
 
 
 def _default_bearing_stiffness(rig_kw):
-    from .scenario import Scenario
-    from .simulate import bearing_stiffness_matrix, build_system
+    from faultgen.physics.scenario import Scenario
+    from faultgen.physics.simulate import bearing_stiffness_matrix, build_system
 
     sysa = build_system(Scenario(**rig_kw, duration=0.01, settle_time=0.0))
     kb = bearing_stiffness_matrix(sysa, sysa.u0)
@@ -46,7 +46,7 @@ def _rig_kw(a):
 
 
 def cmd_modes(a):
-    from .rig import get_rig, linear_modes
+    from faultgen.physics.rig import get_rig, linear_modes
 
     rig_kw = _rig_kw(a)
     rig = get_rig(a.rig, disk_positions=a.disk_positions, shaft_density=a.shaft_density)
@@ -71,7 +71,7 @@ def cmd_modes(a):
 
 
 def cmd_campbell(a, k=None):
-    from .plots import campbell_plot
+    from faultgen.physics.plots import campbell_plot
 
     rig_kw = _rig_kw(a)
     if k is None:
@@ -81,9 +81,9 @@ def cmd_campbell(a, k=None):
 
 
 def cmd_simulate(a):
-    from .io import write_rows
-    from .scenario import Scenario
-    from .simulate import simulate
+    from faultgen.io.parquet import write_rows
+    from faultgen.physics.scenario import Scenario
+    from faultgen.physics.simulate import simulate
 
     kw = dict(rpm=a.rpm, fault="outer" if a.fault == "outer" else "healthy", rig=a.rig,
               bearing=a.bearing, duration=a.duration, fs=a.fs, seed=a.seed, integrator=a.integrator,
@@ -113,7 +113,7 @@ def cmd_simulate(a):
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="faultgen", description=__doc__.splitlines()[0])
-    from . import __version__
+    from faultgen import __version__
 
     p.add_argument("--version", action="version", version=f"faultgen {__version__}")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -195,7 +195,7 @@ def _register_extra(sub):
 
 
 def main(argv=None) -> int:
-    from .errors import FaultgenError
+    from faultgen.errors import FaultgenError
 
     parser = build_parser()
     a = parser.parse_args(argv)

@@ -6,8 +6,8 @@ import sys
 
 
 def cmd_generate(a):
-    from .generate import generate, summary
-    from .recipe import Recipe
+    from faultgen.dataset.generate import generate, summary
+    from faultgen.dataset.recipe import Recipe
 
     recipe = Recipe.load(a.recipe).with_overrides(recordings=a.recordings, duration=a.duration, seed=a.seed)
     manifest = generate(recipe, a.out, jobs=a.jobs, backend=a.backend, scheduler=a.scheduler,
@@ -16,8 +16,8 @@ def cmd_generate(a):
 
 
 def cmd_import(a):
-    from .io import write_rows
-    from .realdata import import_cwru, import_mfpt
+    from faultgen.io.parquet import write_rows
+    from faultgen.realdata.importers import import_cwru, import_mfpt
 
     if a.dataset == "cwru":
         row = import_cwru(a.file, channel=a.channel, fs=a.fs, rpm=a.rpm, bearing=a.bearing)

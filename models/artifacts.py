@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from faultgen.errors import FaultgenError
-from faultgen.io import read_json
+from faultgen.io.parquet import read_json
 
 from . import baselines
 from .windows import WindowSpec
@@ -169,7 +169,7 @@ class FeatureModel(TrainedModel):
 
 # -- envelope baseline ---------------------------------------------------------------------------------
 class EnvelopeModel(TrainedModel):
-    """:class:`faultgen.kurtogram.EnvelopeBaseline` on each raw window; threshold fitted on train."""
+    """:class:`faultgen.analysis.kurtogram.EnvelopeBaseline` on each raw window; threshold fitted on train."""
 
     kind = "envelope"
     PARAMS = ("n_harmonics", "tol", "nlevel", "temperature")

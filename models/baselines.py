@@ -1,7 +1,7 @@
 """Classical baselines: scikit-learn pipelines on hand-made features, and the envelope detector.
 
 Feature baselines (``logreg``, ``forest``, ``gboost``) take the scale-free feature matrix of
-:func:`faultgen.features.feature_matrix` (time-domain shape factors and envelope-spectrum BPFO
+:func:`faultgen.analysis.features.feature_matrix` (time-domain shape factors and envelope-spectrum BPFO
 harmonic ratios; needs each window's rpm and BPFO order) and run
 
 * ``logreg``: median imputation -> StandardScaler -> LogisticRegression (class-balanced);
@@ -12,7 +12,7 @@ harmonic ratios; needs each window's rpm and BPFO order) and run
 with the lowest validation log loss (the first on ties and without a validation split).
 All estimators are seeded.
 
-``envelope`` is :class:`faultgen.kurtogram.EnvelopeBaseline` (fast kurtogram band selection +
+``envelope`` is :class:`faultgen.analysis.kurtogram.EnvelopeBaseline` (fast kurtogram band selection +
 squared envelope spectrum at the BPFO harmonics) on raw windows; only its score threshold is
 fitted on the training windows.
 """
@@ -64,9 +64,9 @@ def make_pipeline(name: str, seed: int = 0, n_jobs: int | None = None):
 
 
 def window_features(windows, n_harmonics: int = N_HARMONICS):
-    """``(X, names)`` of :func:`faultgen.features.feature_matrix` for a :class:`models.windows.Windows`
+    """``(X, names)`` of :func:`faultgen.analysis.features.feature_matrix` for a :class:`models.windows.Windows`
     (per-window rpm and BPFO order); non-finite entries become NaN.  Cached on the Windows object."""
-    from faultgen.features import feature_matrix
+    from faultgen.analysis.features import feature_matrix
 
     key = ("features", int(n_harmonics))
     if key not in windows.cache:
@@ -78,7 +78,7 @@ def window_features(windows, n_harmonics: int = N_HARMONICS):
 
 
 def make_envelope(**kw):
-    """Unfitted :class:`faultgen.kurtogram.EnvelopeBaseline` (threshold fitted by ``fit``)."""
-    from faultgen.kurtogram import EnvelopeBaseline
+    """Unfitted :class:`faultgen.analysis.kurtogram.EnvelopeBaseline` (threshold fitted by ``fit``)."""
+    from faultgen.analysis.kurtogram import EnvelopeBaseline
 
     return EnvelopeBaseline(**kw)

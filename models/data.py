@@ -5,7 +5,7 @@ Dataset layout (Hugging Face style)::
     DIR/manifest.json                             # at least "channels"; "window", "fs" optional
     DIR/data/{split}-{i:05d}-of-{n:05d}.parquet   # split in train / validation / test
 
-One Parquet row = one recording in the :mod:`faultgen.schema` row schema.  Only the columns a
+One Parquet row = one recording in the :mod:`faultgen.io.schema` row schema.  Only the columns a
 model needs are read: the signal channel plus the scalar metadata below.
 """
 from __future__ import annotations
@@ -21,7 +21,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from faultgen.errors import FaultgenError
-from faultgen.io import read_json
+from faultgen.io.parquet import read_json
 
 SPLITS = ("train", "validation", "test")
 
@@ -90,7 +90,7 @@ def default_channel(manifest: dict | None, columns) -> str:
     The manifest's ``"default_channel"`` (or ``"channel"``) wins if it names an available column;
     otherwise the first of :data:`CHANNEL_PREFERENCE` present, otherwise the first signal channel.
     """
-    from faultgen.schema import CHANNELS
+    from faultgen.io.schema import CHANNELS
 
     columns = list(columns)
     manifest = manifest or {}
@@ -152,7 +152,7 @@ def read_files(paths, channel: str | None = None, manifest: dict | None = None) 
         cols = file_columns(p)
         ch = channel or default_channel(manifest, cols)
         if ch not in cols:
-            from faultgen.schema import CHANNELS
+            from faultgen.io.schema import CHANNELS
 
             have = [c for c in CHANNELS if c in cols]
             hint = f"; choose one of {have} with --channel" if have else ""

@@ -34,8 +34,8 @@ exist, confusion matrix [[TN, FP], [FN, TP]]).
 
 Expert baseline (no training)
 -----------------------------
-``expert``: :class:`faultgen.kurtogram.EnvelopeBaseline` with the fixed
-:data:`faultgen.kurtogram.PHYSICS_THRESHOLD` (kurtogram band, squared envelope spectrum, BPFO
+``expert``: :class:`faultgen.analysis.kurtogram.EnvelopeBaseline` with the fixed
+:data:`faultgen.analysis.kurtogram.PHYSICS_THRESHOLD` (kurtogram band, squared envelope spectrum, BPFO
 harmonics over background > 5) on windows of ``expert_window_s`` = 1 s (the record length the
 threshold was calibrated for) at the common rate, hop half a window; per recording the mean window
 probability, as for the models.  The trained ``envelope`` model is the same detector with its
@@ -113,7 +113,7 @@ def _finish_row(row: dict, dataset: str, path: Path, root: Path) -> dict:
 
 
 def _import_cwru_file(path: Path, faulty_bearing: str = "", fs_hint=None) -> dict:
-    from faultgen.realdata import cwru_file_info, import_cwru
+    from faultgen.realdata.importers import cwru_file_info, import_cwru
 
     info = cwru_file_info(path)
     table = info["table"]
@@ -127,7 +127,7 @@ def _import_cwru_file(path: Path, faulty_bearing: str = "", fs_hint=None) -> dic
 
 
 def _from_index(root: Path, index: Path) -> list[dict]:
-    from faultgen.realdata import import_mfpt
+    from faultgen.realdata.importers import import_mfpt
 
     with open(index, newline="") as f:
         entries = list(csv.DictReader(f))
@@ -153,7 +153,7 @@ def _from_index(root: Path, index: Path) -> list[dict]:
 
 
 def _from_scan(root: Path) -> list[dict]:
-    from faultgen.realdata import import_mfpt
+    from faultgen.realdata.importers import import_mfpt
 
     rows = []
     for path in sorted(root.rglob("*.mat")):
@@ -170,7 +170,7 @@ def _from_scan(root: Path) -> list[dict]:
 
 
 def import_realdata(realdata_dir) -> list[dict]:
-    """Every real recording of ``realdata_dir`` as a faultgen row (see :mod:`faultgen.realdata`).
+    """Every real recording of ``realdata_dir`` as a faultgen row (see :mod:`faultgen.realdata.importers`).
 
     With ``realdata_dir/index.csv`` (columns ``dataset``, ``path``, ``fs_hz``, ``faulty_bearing``,
     … as in the shared folder) its files are imported: CWRU with :func:`import_cwru` on the faulty
@@ -331,7 +331,7 @@ def _saved_models(run_dir: Path, names) -> list[str]:
 def expert_model(fs: float, window_s: float = EXPERT_WINDOW_S, shortest: int | None = None) -> EnvelopeModel:
     """The untrained expert baseline: :class:`EnvelopeBaseline` with ``PHYSICS_THRESHOLD`` on windows
     of ``window_s`` (shortened to the shortest record, ``shortest`` samples at ``fs``) at ``fs``."""
-    from faultgen.kurtogram import PHYSICS_THRESHOLD
+    from faultgen.analysis.kurtogram import PHYSICS_THRESHOLD
 
     window = max(128, int(round(window_s * fs)))
     if shortest is not None:
@@ -395,8 +395,8 @@ def _evaluate_one(name, model, rows, groups, cache) -> tuple[dict, dict]:
 
 def _record_scores(rows) -> dict:
     """Whole-record envelope score (expert statistic on the full harmonised record) and kurtosis."""
-    from faultgen.features import time_features
-    from faultgen.kurtogram import envelope_bpfo_score
+    from faultgen.analysis.features import time_features
+    from faultgen.analysis.kurtogram import envelope_bpfo_score
 
     out = {}
     for r in rows:
@@ -607,8 +607,8 @@ def _pick(rows, ids, prefer):
 def plot_envelope_spectra(rows, groups, synthetic, out: Path, n_harmonics: int = 5) -> Path | None:
     """Squared envelope spectra (kurtogram band, normalised by the median background) of real
     recordings (130, 197, 97 where present) and, when given, synthetic healthy/outer ones."""
-    from faultgen.features import envelope_spectrum
-    from faultgen.kurtogram import envelope_bpfo_score
+    from faultgen.analysis.features import envelope_spectrum
+    from faultgen.analysis.kurtogram import envelope_bpfo_score
 
     real = []
     for ids, prefer, tag in ((groups["diagnosable"]["outer"], (130,), "outer"),

@@ -137,7 +137,7 @@ def make_windows(batch, spec: WindowSpec, require_labels: bool = False) -> Windo
     with no ``fs``, or shorter than one window.  ``require_labels=True`` drops rows labelled other
     than 0/1 (counted in ``recordings.attrs['n_dropped_unlabelled']``).
     """
-    from faultgen.features import window_signal
+    from faultgen.analysis.features import window_signal
 
     meta = batch.meta
     dup = meta["recording_id"][meta["recording_id"].duplicated()].unique()

@@ -5,7 +5,7 @@ import pytest
 from scipy.optimize import brentq
 from scipy.special import ellipe, ellipk
 
-from faultgen.bearing import CATALOG, Bearing, get_bearing
+from faultgen.physics.bearing import CATALOG, Bearing, get_bearing
 from faultgen.errors import ParameterError
 
 

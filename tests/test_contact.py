@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from faultgen.bearing import get_bearing
-from faultgen.simulate import bearing_static_deflection
+from faultgen.physics.bearing import get_bearing
+from faultgen.physics.simulate import bearing_static_deflection
 
 
 def newton_by_hand(b, W):
@@ -56,7 +56,7 @@ def test_clearance_shifts_deflection_and_softens_bearing():
 
 def test_load_zone_switch_no_force_inside_clearance():
     from faultgen import core
-    from faultgen.simulate import bearing_row
+    from faultgen.physics.simulate import bearing_row
 
     b = get_bearing("paper")
     bp = bearing_row(b, 0.0, 0.0, 0.0)[None, :]
@@ -82,7 +82,7 @@ def _expected_fx(b, x, extra=None):
 
 def test_defect_adds_deflection_eq10():
     from faultgen import core
-    from faultgen.simulate import bearing_row
+    from faultgen.physics.simulate import bearing_row
 
     b = get_bearing("paper")
     W, H = 1.0e-3, 0.2e-3

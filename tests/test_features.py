@@ -1,4 +1,4 @@
-"""Closed-form and synthetic-signal checks of faultgen.features and faultgen.kurtogram."""
+"""Closed-form and synthetic-signal checks of faultgen.analysis.features and faultgen.analysis.kurtogram."""
 import math
 
 import numpy as np
@@ -6,9 +6,9 @@ import pytest
 from scipy.special import gamma
 
 from faultgen.errors import FaultgenError, ParameterError
-from faultgen.features import (envelope_spectrum, feature_matrix, order_harmonics, peak_near,
+from faultgen.analysis.features import (envelope_spectrum, feature_matrix, order_harmonics, peak_near,
                                time_features, window_signal)
-from faultgen.kurtogram import (PHYSICS_THRESHOLD, EnvelopeBaseline, auto_nlevel,
+from faultgen.analysis.kurtogram import (PHYSICS_THRESHOLD, EnvelopeBaseline, auto_nlevel,
                                 envelope_bpfo_score, fast_kurtogram, spectral_kurtosis_bands)
 
 FS = 12000.0

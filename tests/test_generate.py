@@ -7,8 +7,8 @@ import pyarrow.dataset as pads
 import pytest
 
 from faultgen.errors import FaultgenError, ParameterError
-from faultgen.generate import generate, verify
-from faultgen.recipe import Recipe
+from faultgen.dataset.generate import generate, verify
+from faultgen.dataset.recipe import Recipe
 
 SMALL = {
     "dataset": {"name": "t", "recordings": 12, "duration": 0.1, "settle_time": 0.02, "fs": 10000.0,
@@ -170,7 +170,7 @@ def test_shard_dataset_windows_and_dataloader_workers(ds):
     import torch
     from torch.utils.data import DataLoader
 
-    from faultgen.data import ShardDataset, ShardIterableDataset
+    from faultgen.dataset.loader import ShardDataset, ShardIterableDataset
 
     out, m = ds
     dset = ShardDataset(out, "train", window=256, hop=128, channels=["x", "ay"])

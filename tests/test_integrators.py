@@ -3,9 +3,9 @@ import numpy as np
 import pytest
 
 from faultgen.errors import SimulationError
-from faultgen.reference import solve_reference
-from faultgen.scenario import Scenario
-from faultgen.simulate import build_system, defect_events, integrate, simulate
+from faultgen.physics.reference import solve_reference
+from faultgen.physics.scenario import Scenario
+from faultgen.physics.simulate import build_system, defect_events, integrate, simulate
 
 FS_INT = 40000.0
 T = 0.02  # pointwise comparisons over short windows (see README: sensitivity)

@@ -16,9 +16,9 @@ import pytest
 from scipy import signal as ssig
 
 from faultgen.errors import FaultgenError, ParameterError
-from faultgen.io import read_rows, write_rows
-from faultgen.scenario import Scenario
-from faultgen.simulate import simulate
+from faultgen.io.parquet import read_rows, write_rows
+from faultgen.physics.scenario import Scenario
+from faultgen.physics.simulate import simulate
 from models.artifacts import MODEL_NAMES, load_model, new_model
 from models.cnn import CNNClassifier
 from models.data import read_split

@@ -2,9 +2,9 @@
 import numpy as np
 import pytest
 
-from faultgen.plots import amplitude_spectrum
-from faultgen.scenario import Scenario
-from faultgen.simulate import simulate
+from faultgen.physics.plots import amplitude_spectrum
+from faultgen.physics.scenario import Scenario
+from faultgen.physics.simulate import simulate
 
 
 @pytest.fixture(scope="module")

@@ -13,11 +13,11 @@ import pytest
 import scipy.io
 from scipy.signal import resample_poly
 
-from faultgen.bearing import get_bearing
+from faultgen.physics.bearing import get_bearing
 from faultgen.errors import FaultgenError, ParameterError
-from faultgen.features import time_features
-from faultgen.realdata import (CWRU_FILES, G, IN, fault_label, import_cwru, import_mfpt, read_rows, write_rows)
-from faultgen.schema import CORE_COLUMNS, SCHEMA_VERSION
+from faultgen.analysis.features import time_features
+from faultgen.realdata.importers import (CWRU_FILES, G, IN, fault_label, import_cwru, import_mfpt, read_rows, write_rows)
+from faultgen.io.schema import CORE_COLUMNS, SCHEMA_VERSION
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -285,7 +285,7 @@ def test_real_envelope_baseline_orders_fault_above_healthy():
     97.mat is at 48 kHz: it is resampled to 12 kHz (resample_poly 1/4, anti-aliased) first so the
     three records are analysed over the same 0–6 kHz band with the same kurtogram grid.
     """
-    from faultgen.kurtogram import PHYSICS_THRESHOLD, envelope_bpfo_score
+    from faultgen.analysis.kurtogram import PHYSICS_THRESHOLD, envelope_bpfo_score
 
     def score(rel):
         r = import_cwru(REAL / rel)

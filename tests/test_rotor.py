@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from faultgen.errors import ParameterError
-from faultgen.rig import get_rig, linear_modes, paper_rig
-from faultgen.rotor import Shaft, fe_model, natural_frequencies
+from faultgen.physics.rig import get_rig, linear_modes, paper_rig
+from faultgen.physics.rotor import Shaft, fe_model, natural_frequencies
 
 
 def _pinned(K, M, n_nodes):

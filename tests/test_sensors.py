@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 import scipy.signal as ssig
 
-from faultgen import sensors
+from faultgen.physics import sensors
 from faultgen.errors import ParameterError
-from faultgen.scenario import Scenario
-from faultgen.simulate import build_system, simulate
+from faultgen.physics.scenario import Scenario
+from faultgen.physics.simulate import build_system, simulate
 
 
 def test_sensor_resonance_closed_form():
@@ -70,7 +70,7 @@ def test_slip_lowers_the_defect_rate():
     base = Scenario(bearing="6205-2RS", rpm=1800, fs=20000.0, duration=1.0, settle_time=0.05, fault="outer",
                     housing_mass=2.0, sensor_frequency=4000.0)
     bpfo = base.test_bearing().frequencies(1800)["bpfo"]
-    from faultgen.features import envelope_spectrum
+    from faultgen.analysis.features import envelope_spectrum
 
     for slip in (0.0, 0.03):
         r = simulate(base.replace(slip=slip))
@@ -90,7 +90,7 @@ def test_bad_chain_input():
 
 
 def test_speed_fluctuation_modulates_the_defect_event_rate():
-    from faultgen.simulate import defect_events
+    from faultgen.physics.simulate import defect_events
 
     sc = Scenario(fault="outer", duration=1.0, speed_fluctuation=0.05, speed_fluctuation_hz=2.0, seed=1)
     s = build_system(sc)

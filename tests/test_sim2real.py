@@ -17,9 +17,9 @@ import scipy.io
 
 from faultgen.cli import main as faultgen_main
 from faultgen.errors import FaultgenError
-from faultgen.scenario import Scenario
-from faultgen.io import write_rows
-from faultgen.simulate import simulate
+from faultgen.physics.scenario import Scenario
+from faultgen.io.parquet import write_rows
+from faultgen.physics.simulate import simulate
 from models.sim2real import (DIAGNOSABLE, GROUPS, METRICS_FILE, PLOTS, REPORT_FILE, _batch,
                              audit_rates, evaluate_real, harmonize_rates, import_realdata)
 from models.windows import WindowSpec, make_windows

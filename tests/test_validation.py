@@ -2,7 +2,7 @@
 import pytest
 
 from faultgen.errors import ParameterError
-from faultgen.scenario import Scenario
+from faultgen.physics.scenario import Scenario
 
 
 @pytest.mark.parametrize("kw, field", [

@@ -10,8 +10,8 @@ import math
 from dataclasses import dataclass, replace
 from functools import lru_cache
 
-from .errors import ParameterError, check_range
-from .rotor import Disk, ReducedRotor, Shaft, reduce_rotor
+from faultgen.errors import ParameterError, check_range
+from faultgen.physics.rotor import Disk, ReducedRotor, Shaft, reduce_rotor
 
 #: Paper: the shaft weighs 1.094 kg, but a solid 25.4 mm x 445 mm steel shaft weighs 1.76 kg.
 #: We keep the stated mass (it is what the paper simulated) by using an effective density,
@@ -95,7 +95,7 @@ def linear_modes(rig: Rig, bearing_stiffness: float, rpm: float = 0.0, n_modes: 
     """
     import numpy as np
 
-    from .rotor import natural_frequencies
+    from faultgen.physics.rotor import natural_frequencies
 
     check_range("bearing_stiffness", bearing_stiffness, 0.0, 1e12, lo_open=True)
     check_range("rpm", rpm, 0.0, 1e6)

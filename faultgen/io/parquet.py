@@ -8,7 +8,7 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from . import schema
+from faultgen.io import schema
 
 #: zstd, one recording per row group: random access to a recording decodes only that recording.
 COMPRESSION = "zstd"
@@ -53,7 +53,7 @@ def read_json(path):
     """A JSON file -> object; a missing or corrupt file is a FaultgenError naming it."""
     import json
 
-    from .errors import FaultgenError
+    from faultgen.errors import FaultgenError
 
     try:
         return json.loads(Path(path).read_text())

@@ -21,9 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .bearing import CATALOG, get_bearing
-from .errors import ParameterError
-from .scenario import Scenario
+from faultgen.physics.bearing import CATALOG, get_bearing
+from faultgen.errors import ParameterError
+from faultgen.physics.scenario import Scenario
 
 SPLITS = ("train", "validation", "test")
 
@@ -59,7 +59,7 @@ PARAMETERS = {
     "contact_damping": ("contact_damping", 1.0, (0.0, 1000.0), "number"),
     "snr_db": ("snr_db", 1.0, (-20.0, 120.0), "number"),
     "cage_angle0_deg": ("cage_angle0", math.pi / 180, (0.0, 360.0), "number"),
-    # measurement chain (faultgen.sensors); housing_mass > 0 adds the `accel` channel
+    # measurement chain (faultgen.physics.sensors); housing_mass > 0 adds the `accel` channel
     "housing_mass": ("housing_mass", 1.0, (0.0, 100.0), "number"),
     "housing_frequency": ("housing_frequency", 1.0, (50.0, 20000.0), "number"),
     "sensor_frequency": ("sensor_frequency", 1.0, (0.0, 50000.0), "number"),
@@ -216,7 +216,7 @@ def _validate_dataset(d: dict) -> dict:
         if lo is not None and not (lo <= v <= hi):
             raise ParameterError(f"dataset.{k}", v, f"must be between {lo} and {hi}")
         out[k] = v
-    from .schema import CHANNELS
+    from faultgen.io.schema import CHANNELS
 
     if not out["channels"] or any(c not in ("x", "y", "ax", "ay", "accel") for c in out["channels"]):
         raise ParameterError("dataset.channels", out["channels"], "must be a non-empty subset of x, y, ax, ay, accel")

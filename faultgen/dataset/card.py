@@ -79,7 +79,7 @@ def write_card(out, manifest: dict) -> Path:
 def _examples(out, manifest, card, plt):
     import pyarrow.dataset as pads
 
-    from .features import envelope_spectrum
+    from faultgen.analysis.features import envelope_spectrum
 
     ds = pads.dataset(str(out / "data"), format="parquet")
     ch = "ay" if "ay" in manifest["channels"] else manifest["channels"][0]

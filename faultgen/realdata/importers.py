@@ -1,6 +1,6 @@
 """Importers for real bearing recordings (CWRU, MFPT) into faultgen's one-row-per-recording schema.
 
-Every importer returns ONE row dict (see :mod:`faultgen.schema`): the core scalar columns, a few
+Every importer returns ONE row dict (see :mod:`faultgen.io.schema`): the core scalar columns, a few
 dataset-specific extras, and the housing accelerometer signal as ``accel`` in **m/s^2**
 (float32 numpy array).  Both datasets store acceleration in g; the importers multiply by
 ``G = 9.80665 m/s^2``.
@@ -33,9 +33,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .bearing import Bearing, get_bearing
-from .errors import FaultgenError, ParameterError
-from .schema import CHANNELS, CORE_COLUMNS, SCHEMA_VERSION, rows_to_table
+from faultgen.physics.bearing import Bearing, get_bearing
+from faultgen.errors import FaultgenError, ParameterError
+from faultgen.io.schema import CHANNELS, CORE_COLUMNS, SCHEMA_VERSION, rows_to_table
 
 G = 9.80665  # standard gravity [m/s^2 per g]
 IN = 0.0254  # inch [m]
@@ -249,7 +249,7 @@ def import_cwru(path, channel: str = "DE", fs: float | None = None, rpm: float |
     fs: sampling rate override [Hz]; required for file numbers not in :data:`CWRU_FILES`.
     rpm: shaft speed override [rev/min].  Default: the file's ``X<nnn>RPM`` (hand-written but
         closer to the truth than the nominal), else the table's nominal speed for the load.
-    bearing: catalog name or :class:`~faultgen.bearing.Bearing` whose kinematics fill the
+    bearing: catalog name or :class:`~faultgen.physics.bearing.Bearing` whose kinematics fill the
         ``bpfo_hz``… columns.  Default: the bearing under the sensor, DE -> '6205-2RS',
         FE -> '6203-2RS'; BA -> the faulty bearing (fan-end faults) else '6205-2RS'.
     fault: override of the fault name (one of :data:`FAULTS`).

@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import signal as _sig
 
-from .errors import ParameterError
+from faultgen.errors import ParameterError
 
 
 def _as_windows(windows) -> np.ndarray:

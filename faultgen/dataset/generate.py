@@ -17,8 +17,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from .errors import FaultgenError, ParameterError
-from .recipe import SPLITS, Recipe
+from faultgen.errors import FaultgenError, ParameterError
+from faultgen.dataset.recipe import SPLITS, Recipe
 
 STATE_FILE = ".faultgen-recipe.json"
 
@@ -49,7 +49,7 @@ def plan_shards(recipe: Recipe):
 
 def simulate_recording(recipe: Recipe, i: int, fault: str, split: str) -> dict:
     """Row of recording i (pure function of recipe and i)."""
-    from .simulate import simulate
+    from faultgen.physics.simulate import simulate
 
     sc, drawn = recipe.scenario(i, fault)
     rid = f"{recipe.dataset['name']}-{i:06d}"
@@ -70,7 +70,7 @@ def simulate_recording(recipe: Recipe, i: int, fault: str, split: str) -> dict:
 
 def build_shard(recipe_dict: dict, plan: ShardPlan, faults, splits, out_dir: str) -> dict:
     """Worker: simulate one shard and write it atomically. Returns its manifest entry."""
-    from .io import write_rows
+    from faultgen.io.parquet import write_rows
 
     recipe = Recipe.from_dict(recipe_dict)
     t0 = time.perf_counter()
@@ -171,7 +171,7 @@ def generate(recipe: Recipe, out, jobs: int = 1, backend: str = "loky", schedule
     wall = time.perf_counter() - t0
     manifest = _manifest(recipe, out, plans, faults, splits, entries, wall)
     if make_card:
-        from .card import write_card
+        from faultgen.dataset.card import write_card
 
         write_card(out, manifest)
     _write_json_atomic(manifest_path, manifest)
@@ -213,14 +213,14 @@ def _versions() -> dict:
     import pyarrow
     import scipy
 
-    from . import __version__
+    from faultgen import __version__
 
     return {"faultgen": __version__, "python": platform.python_version(), "numpy": numpy.__version__,
             "scipy": scipy.__version__, "numba": numba.__version__, "pyarrow": pyarrow.__version__}
 
 
 def _manifest(recipe, out, plans, faults, splits, entries, wall) -> dict:
-    from .schema import CHANNELS, SCHEMA_VERSION
+    from faultgen.io.schema import CHANNELS, SCHEMA_VERSION
 
     order = {p.filename: k for k, p in enumerate(plans)}
     entries = sorted(entries, key=lambda e: order[Path(e["file"]).name])

@@ -12,8 +12,8 @@ import math
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from . import core
-from .errors import SimulationError
+from faultgen import core
+from faultgen.errors import SimulationError
 
 
 class NumpyModel:

@@ -18,8 +18,8 @@ def _plt():
 def campbell_plot(rig_kw: dict, bearing_stiffness: float, bearing: str = "paper", rpm_max: float = 6000.0,
                   out="campbell.png", n_modes: int = 4, harmonics: int = 5) -> Path:
     """Forward/backward whirl frequencies vs speed with the 1x, BPFO and k x BPFO lines."""
-    from .bearing import get_bearing
-    from .rig import get_rig, linear_modes
+    from faultgen.physics.bearing import get_bearing
+    from faultgen.physics.rig import get_rig, linear_modes
 
     plt = _plt()
     rig = get_rig(rig_kw.get("rig", "paper"), disk_positions=rig_kw.get("disk_positions"),

@@ -1,6 +1,6 @@
 """`make figures`: the paper's Figs. 3–5 (and a Campbell diagram) for the `paper` rig at 1500 rpm.
 
-    python -m faultgen.figures --out figures
+    python -m faultgen.physics.figures --out figures
 """
 from __future__ import annotations
 
@@ -9,9 +9,9 @@ from pathlib import Path
 
 
 def make_figures(out="figures", duration=2.0):
-    from .plots import campbell_plot, response_figure, spectrum_figure
-    from .scenario import Scenario
-    from .simulate import simulate
+    from faultgen.physics.plots import campbell_plot, response_figure, spectrum_figure
+    from faultgen.physics.scenario import Scenario
+    from faultgen.physics.simulate import simulate
 
     out = Path(out)
     base = Scenario(rpm=1500.0, duration=duration, fs=20000.0)

@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import FaultgenError, ParameterError
-from .recipe import SPLITS
+from faultgen.errors import FaultgenError, ParameterError
+from faultgen.dataset.recipe import SPLITS
 
 
 def shard_paths(root, split: str) -> list[Path]:

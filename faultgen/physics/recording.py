@@ -5,8 +5,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import schema
-from .scenario import Scenario
+from faultgen.io import schema
+from faultgen.physics.scenario import Scenario
 
 
 @dataclass
@@ -49,7 +49,7 @@ def scenario_metadata(sc: Scenario, recording_id: str | None = None) -> dict:
         "clearance": b.clearance,
         "hertz_kb": b.load_deflection_constant,
     })
-    from .rig import get_rig
+    from faultgen.physics.rig import get_rig
 
     rig = get_rig(sc.rig, disk_positions=sc.disk_positions, shaft_density=sc.shaft_density)
     d["shaft_density"] = rig.shaft.density

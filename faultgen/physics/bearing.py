@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, field, replace
 
-from .errors import ParameterError, check_range
+from faultgen.errors import ParameterError, check_range
 
 IN = 0.0254  # one inch in metres
 

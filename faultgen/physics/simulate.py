@@ -12,11 +12,11 @@ import numpy as np
 import scipy.optimize as sopt
 import scipy.signal as ssig
 
-from . import core
-from .bearing import Bearing
-from .errors import SimulationError
-from .rig import get_rig
-from .scenario import Scenario
+from faultgen import core
+from faultgen.physics.bearing import Bearing
+from faultgen.errors import SimulationError
+from faultgen.physics.rig import get_rig
+from faultgen.physics.scenario import Scenario
 
 G = 9.80665  # m/s^2
 #: Internal output grid = OVERSAMPLE x fs (content above fs_int/2 is negligible: modes < 4 kHz), decimated by a Kaiser FIR (scipy resample_poly).
@@ -388,14 +388,14 @@ def add_noise(x: np.ndarray, snr_db, rng: np.random.Generator) -> np.ndarray:
 
 
 def simulate(sc: Scenario, recording_id: str | None = None):
-    """Simulate one Scenario -> :class:`faultgen.recording.Recording`.
+    """Simulate one Scenario -> :class:`faultgen.physics.recording.Recording`.
 
     Channels x, y [m], ax, ay [m/s^2] of the test bearing's shaft station, and with a housing
-    (``housing_mass > 0``) the accelerometer ``accel`` [m/s^2] through :mod:`faultgen.sensors`.
+    (``housing_mass > 0``) the accelerometer ``accel`` [m/s^2] through :mod:`faultgen.physics.sensors`.
     """
-    from .recording import Recording, scenario_metadata
+    from faultgen.physics.recording import Recording, scenario_metadata
 
-    from . import sensors
+    from faultgen.physics import sensors
 
     sysa = build_system(sc)
     # the internal grid must resolve the sensor resonance: at least 3 samples per period
@@ -434,7 +434,7 @@ def bearing_static_deflection(bearing: Bearing, load: float, load_angle: float =
 
     ``cage_angle0`` default puts a ball in line with the load (the symmetric position).
     """
-    from .errors import check_range
+    from faultgen.errors import check_range
 
     check_range("load", load, 0.0, 1e7, lo_open=True)
     th0 = load_angle if cage_angle0 is None else cage_angle0

@@ -8,8 +8,8 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, fields, replace
 
-from .bearing import Bearing, get_bearing
-from .errors import ParameterError, check_range
+from faultgen.physics.bearing import Bearing, get_bearing
+from faultgen.errors import ParameterError, check_range
 
 #: Defect centre at the bottom of the outer race (angles from +x, counter-clockwise; y is up):
 #: gravity loads the bottom, so this is the load zone ("@6" in CWRU's notation).
@@ -24,7 +24,7 @@ PROFILES = ("rectangular", "geometric")
 class Scenario:
     """One recording.  Units: SI (m, s, N, rad) unless the name says otherwise (rpm, _db).
 
-    rig / disk_positions / shaft_density: the rotor (see faultgen.rig).
+    rig / disk_positions / shaft_density: the rotor (see faultgen.physics.rig).
     bearing: catalog name of both bearings; ball_diameter, pitch_diameter, n_balls, clearance
         override the test bearing's catalog values (None = catalog).
     fault: 'healthy' or 'outer'; defect_width W, defect_depth H [m]; defect_angle: centre of the

@@ -14,7 +14,7 @@ Method
 2. The band with the highest SK (among bands at least ``min_bandwidth_hz`` wide — the envelope of
    a band of width B only carries modulation frequencies below B) is band-passed (Butterworth,
    zero phase) and its **squared envelope spectrum** (SES) computed
-   (:func:`faultgen.features.envelope_spectrum`).
+   (:func:`faultgen.analysis.features.envelope_spectrum`).
 3. Score = mean over k = 1..n_harmonics of the SES maximum within ``k*BPFO*(1 ± tol)`` (slip),
    divided by the median SES level between 0.25 x BPFO and (n_harmonics + 1) x BPFO.  It is
    dimensionless and unit-free; ~2–3 for noise, much larger for an outer-race impulse train.
@@ -26,8 +26,8 @@ import math
 import numpy as np
 from scipy.signal.windows import tukey
 
-from .errors import ParameterError
-from .features import envelope_spectrum, peak_near
+from faultgen.errors import ParameterError
+from faultgen.analysis.features import envelope_spectrum, peak_near
 
 #: Fixed score threshold used when no threshold is fitted: a featureless (Gaussian-noise) SES
 #: gives scores ≈ 1.5–3.3 for 1–10 s records with the defaults (n_harmonics=3, tol=0.02); 5 leaves

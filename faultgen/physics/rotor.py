@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-from .errors import ParameterError, check_range
+from faultgen.errors import ParameterError, check_range
 
 
 def beam_element(E, I, rho, A, le):

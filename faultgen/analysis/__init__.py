@@ -1,0 +1,1 @@
+"""Signal analysis: time and envelope features, the fast kurtogram."""

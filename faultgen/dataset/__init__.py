@@ -1,0 +1,1 @@
+"""Datasets: recipes, the parallel generator, dataset cards and the PyTorch readers."""

@@ -1,0 +1,1 @@
+"""Storage: the one row schema and the one Parquet reader/writer."""

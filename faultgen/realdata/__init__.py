@@ -1,0 +1,1 @@
+"""Real recordings (CWRU, MFPT): importers into faultgen's row schema."""
