@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 import time
 
@@ -22,7 +21,9 @@ def _floats(text):
 def cmd_frequencies(a):
     from faultgen.physics.bearing import get_bearing
 
-    freqs = get_bearing(a.bearing).frequencies(a.rpm)
+    from faultgen.parameters import PARAMETERS, from_key_value
+
+    freqs = get_bearing(a.bearing).frequencies(from_key_value(PARAMETERS["rpm"], a.rpm, "--rpm"))
     print(json.dumps(freqs, indent=2))
 
 
@@ -37,19 +38,21 @@ def _default_bearing_stiffness(rig_kw):
 
 
 def _rig_kw(a):
-    kw = {"rig": a.rig}
-    if a.disk_positions is not None:
-        kw["disk_positions"] = a.disk_positions
-    if a.shaft_density is not None:
-        kw["shaft_density"] = a.shaft_density
-    return kw
+    from faultgen.parameters import PARAMETERS, from_key_value
+
+    return {n: from_key_value(PARAMETERS[n], getattr(a, PARAMETERS[n].key))
+            for n in ("rig", "disk_positions", "shaft_density") if getattr(a, PARAMETERS[n].key) is not None}
 
 
 def cmd_modes(a):
     from faultgen.physics.rig import get_rig, linear_modes
 
+    from faultgen.errors import ParameterError
+
+    if a.n_modes < 1:
+        raise ParameterError("--n-modes", a.n_modes, "must be an integer >= 1")
     rig_kw = _rig_kw(a)
-    rig = get_rig(a.rig, disk_positions=a.disk_positions, shaft_density=a.shaft_density)
+    rig = get_rig(rig_kw.get("rig", "paper"), **{k: v for k, v in rig_kw.items() if k != "rig"})
     k = a.bearing_stiffness
     k_note = "given"
     if k is None:
@@ -82,33 +85,48 @@ def cmd_campbell(a, k=None):
 
 def cmd_simulate(a):
     from faultgen.io.parquet import write_rows
+    from faultgen.parameters import SCENARIO_PARAMETERS, from_key_value
     from faultgen.physics.scenario import Scenario
     from faultgen.physics.simulate import simulate
 
-    kw = dict(rpm=a.rpm, fault="outer" if a.fault == "outer" else "healthy", rig=a.rig,
-              bearing=a.bearing, duration=a.duration, fs=a.fs, seed=a.seed, integrator=a.integrator,
-              radial_load=a.radial_load, damping_ratio=a.damping_ratio, snr_db=a.snr_db,
-              settle_time=a.settle_time, defect_profile=a.defect_profile)
-    if a.defect_width_mm is not None:
-        kw["defect_width"] = a.defect_width_mm * 1e-3
-    if a.defect_depth_mm is not None:
-        kw["defect_depth"] = a.defect_depth_mm * 1e-3
-    if a.defect_angle_deg is not None:
-        kw["defect_angle"] = math.radians(a.defect_angle_deg)
-    if a.clearance_um is not None:
-        kw["clearance"] = a.clearance_um * 1e-6
-    if a.disk_positions is not None:
-        kw["disk_positions"] = a.disk_positions
-    if a.shaft_density is not None:
-        kw["shaft_density"] = a.shaft_density
+    kw = {p.name: from_key_value(p, getattr(a, p.key)) for p in SCENARIO_PARAMETERS.values()
+          if getattr(a, p.key) is not None}
     sc = Scenario(**kw)
     t0 = time.perf_counter()
     rec = simulate(sc, recording_id=a.recording_id)
     wall = time.perf_counter() - t0
     write_rows([rec.to_row()], a.out)
-    print(json.dumps({"out": str(a.out), "fault": sc.fault, "samples": rec.n_samples, "fs": rec.fs,
-                      "bpfo_hz": rec.meta["bpfo_hz"], "wall_s": round(wall, 3),
+    print(json.dumps({"out": str(a.out), "fault": sc.fault, "channels": list(rec.channels), "samples": rec.n_samples,
+                      "fs": rec.fs, "bpfo_hz": rec.meta["bpfo_hz"], "wall_s": round(wall, 3),
                       "integrator_steps": rec.meta["integrator_steps"]}))
+
+
+def cmd_parameters(a):
+    from faultgen.parameters import format_table, table_rows
+
+    print(json.dumps(table_rows(), indent=2) if a.json else format_table())
+
+
+def add_parameter_flags(s, names=None):
+    """One flag per Scenario parameter of :data:`faultgen.parameters.PARAMETERS` (default: the table's);
+    ``names`` restricts it to those parameters."""
+    from faultgen.parameters import GROUPS, SCENARIO_PARAMETERS
+
+    types = {"float": float, "int": int, "choice": str, "fractions": _floats}
+    for g in GROUPS:
+        grp = s.add_argument_group(f"{g} parameters")
+        for p in SCENARIO_PARAMETERS.values():
+            if p.group != g or (names is not None and p.name not in names):
+                continue
+            d = p.to_key_unit(p.default)
+            shown = "catalog/none" if d is None else (",".join(f"{x:.4g}" for x in d) if isinstance(d, tuple) else d)
+            kw = dict(type=types[p.kind], default=None, dest=p.key,
+                      help=f"{p.doc}; {p.describe_range()} (default {shown})".replace("%", "%%"))
+            if p.kind == "choice":
+                kw["metavar"] = "{" + ",".join(p.allowed_choices()) + "}"
+            elif p.unit:
+                kw["metavar"] = p.unit.upper().replace("/", "_PER_").replace("^", "")
+            grp.add_argument(p.flag, **kw)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -125,11 +143,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_frequencies)
 
     def rig_args(s):
-        s.add_argument("--rig", default="paper", help="rig preset (default: paper)")
-        s.add_argument("--disk-positions", type=_floats, default=None, metavar="F1,F2",
-                       help="disk positions as fractions of the bearing span (default 1/3,2/3)")
-        s.add_argument("--shaft-density", type=float, default=None, metavar="KG_M3",
-                       help="shaft density (default: the paper's stated 1.094 kg shaft mass)")
+        add_parameter_flags(s, ("rig", "disk_positions", "shaft_density"))
 
     s = sub.add_parser("modes", help="natural frequencies of the linear rotor (JSON)",
                        description="Lowest lateral natural frequencies, bearings as isotropic springs.")
@@ -153,45 +167,41 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_campbell)
 
     s = sub.add_parser("simulate", help="simulate one recording into a one-row Parquet file",
-                       description="Simulate the rotor-bearing model and write one recording (one row).")
-    rig_args(s)
-    s.add_argument("--rpm", type=float, default=1500.0, help="shaft speed [rev/min]")
-    s.add_argument("--fault", choices=["outer", "none"], default="none", help="outer-race spall or healthy")
-    s.add_argument("--bearing", default="paper", help="bearing catalog name")
-    s.add_argument("--defect-width-mm", type=float, default=None, help="spall width W [mm] (default 1)")
-    s.add_argument("--defect-depth-mm", type=float, default=None, help="spall depth H [mm] (default 0.2)")
-    s.add_argument("--defect-angle-deg", type=float, default=None,
-                   help="spall centre, degrees from +x counter-clockwise (default 270 = bottom, load zone)")
-    s.add_argument("--defect-profile", choices=["rectangular", "geometric"], default="rectangular")
-    s.add_argument("--clearance-um", type=float, default=None, help="radial clearance [um]")
-    s.add_argument("--radial-load", type=float, default=0.0, help="extra downward load on the test bearing [N]")
-    s.add_argument("--damping-ratio", type=float, default=0.05, help="modal damping ratio of the rotor")
-    s.add_argument("--snr-db", type=float, default=None, help="add white noise at this SNR [dB]")
-    s.add_argument("--duration", type=float, default=1.0, help="output length after settling [s]")
-    s.add_argument("--settle-time", type=float, default=0.1, help="discarded start-up [s]")
-    s.add_argument("--fs", type=float, default=20000.0, help="output sampling rate [Hz]")
-    s.add_argument("--integrator", choices=["dopri", "rk4"], default="dopri")
-    s.add_argument("--seed", type=int, default=0, help="noise seed")
+                       description="Simulate the rotor-bearing model and write one recording (one row). "
+                                   "Every parameter of `faultgen parameters` has a flag; values in the flag's unit.")
+    add_parameter_flags(s)
     s.add_argument("--recording-id", default=None)
     s.add_argument("--out", required=True, metavar="FILE.parquet")
     s.set_defaults(func=cmd_simulate)
+
+    s = sub.add_parser("parameters", help="list every parameter: unit, default, range, group",
+                       description="The parameter table that Scenario, recipes, simulate flags and cards derive from.")
+    s.add_argument("--json", action="store_true", help="print the table as JSON")
+    s.set_defaults(func=cmd_parameters)
 
     _register_extra(sub)
     return p
 
 
-def _register_extra(sub):
-    """Commands of the later stages (generator, models, importers) register here if present."""
-    import importlib
+#: Entry-point group through which other packages (e.g. ``models``) add subcommands:
+#: each entry point is a callable ``register(subparsers)``.
+COMMAND_GROUP = "faultgen.commands"
 
-    for mod in ("faultgen.cli_data", "models.cli"):
+
+def _register_extra(sub):
+    """faultgen's own data commands, then every subcommand registered under :data:`COMMAND_GROUP`."""
+    from importlib.metadata import entry_points
+
+    from faultgen import cli_data
+
+    cli_data.register(sub)
+    for ep in entry_points(group=COMMAND_GROUP):
         try:
-            m = importlib.import_module(mod)
-        except ModuleNotFoundError as e:
-            if e.name in (mod, mod.rsplit(".", 1)[0]):
-                continue
-            raise
-        m.register(sub)
+            register = ep.load()
+        except ImportError as e:  # an installed plugin that cannot import: faultgen itself still works
+            print(f"faultgen: skipping commands of {ep.value} ({e})", file=sys.stderr)
+            continue
+        register(sub)
 
 
 def main(argv=None) -> int:

@@ -5,10 +5,22 @@ from pathlib import Path
 
 import numpy as np
 
-PARAM_COLUMNS = [("rpm", 1.0, "rpm"), ("defect_width", 1e3, "defect width [mm]"),
-                 ("defect_depth", 1e3, "defect depth [mm]"), ("radial_load", 1.0, "radial load [N]"),
-                 ("clearance", 1e6, "clearance [um]"), ("snr_db", 1.0, "SNR [dB]"),
-                 ("damping_ratio", 1.0, "damping ratio"), ("disk_eccentricity", 1e6, "eccentricity [um]")]
+def param_columns():
+    """(column, factor from SI to the display unit, label) of every numeric parameter, from the table."""
+    from faultgen.parameters import SCENARIO_PARAMETERS
+
+    return [(p.name, 1.0 / p.to_si, f"{p.key} [{p.unit}]" if p.unit else p.key)
+            for p in SCENARIO_PARAMETERS.values() if p.kind in ("float", "int") and p.name != "seed"]
+
+
+def _defect_columns():
+    from faultgen.parameters import PARAMETERS
+
+    return frozenset(p.name for p in PARAMETERS.values() if p.group == "defect")
+
+
+#: Columns shown for faulty recordings only (the defect group of the table).
+DEFECT_COLUMNS = _defect_columns()
 
 
 def write_card(out, manifest: dict) -> Path:
@@ -23,10 +35,11 @@ def write_card(out, manifest: dict) -> Path:
     card.mkdir(exist_ok=True)
     ds = pads.dataset(str(out / "data"), format="parquet")
     have = set(ds.schema.names)
-    cols = [c for c, _, _ in PARAM_COLUMNS if c in have] + ["label", "split", "bearing"]
+    columns = param_columns()
+    cols = [c for c, _, _ in columns if c in have] + ["label", "split", "bearing"]
     meta = ds.to_table(columns=cols).to_pandas()
     # histograms of the sampled parameters, by class
-    pcols = [(c, f, lab) for c, f, lab in PARAM_COLUMNS if c in meta and meta[c].nunique() > 1]
+    pcols = [(c, f, lab) for c, f, lab in columns if c in meta and meta[c].nunique() > 1]
     figs = []
     if pcols:
         nc = 3
@@ -36,7 +49,7 @@ def write_card(out, manifest: dict) -> Path:
             for lbl, name in ((0, "healthy"), (1, "outer")):
                 v = meta.loc[meta.label == lbl, c].to_numpy(float) * f
                 v = v[np.isfinite(v)]
-                if c.startswith("defect") and lbl == 0:
+                if c in DEFECT_COLUMNS and lbl == 0:
                     continue
                 if v.size:
                     ax.hist(v, bins=20, alpha=0.6, label=name)
@@ -62,7 +75,7 @@ def write_card(out, manifest: dict) -> Path:
               "## Sampled parameters", "", "| parameter | min | max |", "|---|---|---|"]
     for c, f, lab in pcols:
         v = meta[c].to_numpy(float) * f
-        if c.startswith("defect"):
+        if c in DEFECT_COLUMNS:
             v = v[meta.label.to_numpy() == 1]
         v = v[np.isfinite(v)]
         if v.size:

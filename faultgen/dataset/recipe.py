@@ -21,61 +21,33 @@ from pathlib import Path
 
 import numpy as np
 
-from faultgen.physics.bearing import CATALOG, get_bearing
+from faultgen.physics.bearing import get_bearing
 from faultgen.errors import ParameterError
+from faultgen.parameters import PARAMETERS, RECIPE_KEYS, from_key_value
 from faultgen.physics.scenario import Scenario
 
 SPLITS = ("train", "validation", "test")
+
+#: [dataset] keys that are recording parameters take their range from the parameter table.
+_FROM_TABLE = ("duration", "settle_time", "fs", "rtol")
 
 DATASET_KEYS = {
     # key: (type, default, lo, hi, description)
     "name": (str, "dataset", None, None, "dataset name (used in recording ids)"),
     "recordings": (int, 100, 1, 10_000_000, "number of recordings"),
     "healthy_fraction": (float, 0.5, 0.0, 1.0, "fraction of healthy recordings"),
-    "duration": (float, 0.5, 0.01, 600.0, "seconds of signal per recording (after settling)"),
-    "settle_time": (float, 0.1, 0.0, 10.0, "discarded start-up per recording [s]"),
-    "fs": (float, 20000.0, 1000.0, 200000.0, "sampling rate [Hz]"),
+    "duration": (float, 0.5, None, None, ""),
+    "settle_time": (float, 0.1, None, None, ""),
+    "fs": (float, 20000.0, None, None, ""),
     "window": (int, 2048, 16, 10_000_000, "default window length for readers [samples]"),
     "shard_size": (int, 32, 1, 100_000, "recordings per Parquet shard"),
     "seed": (int, 0, 0, 2 ** 63 - 1, "master seed"),
     "channels": (list, ["x", "y", "ax", "ay"], None, None, "signal channels to store"),
     "splits": (dict, {"train": 0.7, "validation": 0.15, "test": 0.15}, None, None, "split fractions"),
-    "rtol": (float, 1e-6, 1e-10, 1e-3, "integrator relative tolerance"),
+    "rtol": (float, 1e-6, None, None, ""),
 }
 
-#: Parameter key -> (Scenario field, factor to SI, allowed range in the key's unit, kind)
-PARAMETERS = {
-    "bearing": ("bearing", None, None, "choice"),
-    "rpm": ("rpm", 1.0, (60.0, 20000.0), "number"),
-    "radial_load": ("radial_load", 1.0, (0.0, 20000.0), "number"),
-    "clearance_um": ("clearance", 1e-6, (0.0, 100.0), "number"),
-    "geometry_jitter": (None, 1.0, (0.0, 0.05), "number"),  # relative perturbation of D and D_p
-    "defect_width_mm": ("defect_width", 1e-3, (0.01, 20.0), "number"),
-    "defect_depth_mm": ("defect_depth", 1e-3, (0.001, 5.0), "number"),
-    "defect_angle_deg": ("defect_angle", math.pi / 180, (0.0, 360.0), "number"),
-    "defect_profile": ("defect_profile", None, None, "choice"),
-    "disk_eccentricity_um": ("disk_eccentricity", 1e-6, (0.0, 500.0), "number"),
-    "damping_ratio": ("damping_ratio", 1.0, (0.0, 0.5), "number"),
-    "contact_damping": ("contact_damping", 1.0, (0.0, 1000.0), "number"),
-    "snr_db": ("snr_db", 1.0, (-20.0, 120.0), "number"),
-    "cage_angle0_deg": ("cage_angle0", math.pi / 180, (0.0, 360.0), "number"),
-    # measurement chain (faultgen.physics.sensors); housing_mass > 0 adds the `accel` channel
-    "housing_mass": ("housing_mass", 1.0, (0.0, 100.0), "number"),
-    "housing_frequency": ("housing_frequency", 1.0, (50.0, 20000.0), "number"),
-    "sensor_frequency": ("sensor_frequency", 1.0, (0.0, 50000.0), "number"),
-    "sensor_damping": ("sensor_damping", 1.0, (0.001, 0.5), "number"),
-    "accel_gain": ("accel_gain", 1.0, (0.0, 1e4), "number"),
-    "background_rms": ("background_rms", 1.0, (0.0, 1e4), "number"),
-    "accel_noise_rms": ("accel_noise_rms", 1.0, (0.0, 1e4), "number"),
-    "adc_bits": ("adc_bits", None, None, "int"),
-    "slip": ("slip", 1.0, (0.0, 0.05), "number"),
-    "ball_jitter": ("ball_jitter", 1.0, (0.0, 0.1), "number"),
-    "speed_fluctuation": ("speed_fluctuation", 1.0, (0.0, 0.1), "number"),
-    "speed_fluctuation_hz": ("speed_fluctuation_hz", 1.0, (0.01, 100.0), "number"),
-    "fs": ("fs", 1.0, (1000.0, 200000.0), "number"),  # per-recording sampling rate [Hz]
-}
-
-DEFAULT_PARAMETERS = {"bearing": "paper", "rpm": 1500.0}
+DEFAULT_PARAMETERS = {k: PARAMETERS[k].default for k in ("bearing", "rpm")}  # always drawn
 DISTS = ("uniform", "loguniform", "choice", "normal")
 
 
@@ -105,7 +77,11 @@ class Recipe:
         if not path.is_file():
             raise ParameterError("recipe", str(path), "must be an existing TOML file")
         try:
-            d = tomllib.loads(path.read_text())
+            d = tomllib.loads(path.read_text(encoding="utf-8"))
+        except UnicodeDecodeError as e:
+            raise ParameterError("recipe", str(path), f"must be UTF-8 text (byte {e.start} is not)") from None
+        except OSError as e:
+            raise ParameterError("recipe", str(path), f"must be a readable file ({e.strerror})") from None
         except tomllib.TOMLDecodeError as e:
             raise ParameterError("recipe", str(path), f"must be valid TOML ({e})") from None
         return cls.from_dict(d, str(path))
@@ -138,9 +114,9 @@ class Recipe:
         if "accel" in self.dataset["channels"] and not (_lower(self.parameters.get("housing_mass")) or 0) > 0:
             raise ParameterError("parameters.housing_mass", self.parameters.get("housing_mass"),
                                  "must be > 0 for every recording when dataset.channels has 'accel'")
-        fsen = _upper(self.parameters.get("sensor_frequency"))
-        if fsen and fsen >= 0.5 * 200000.0:
-            raise ParameterError("parameters.sensor_frequency", fsen, "must stay below 100 kHz")
+        if (_upper(self.parameters.get("sensor_frequency")) or 0) > 0 and not (_lower(self.parameters.get("housing_mass")) or 0) > 0:
+            raise ParameterError("parameters.sensor_frequency", self.parameters.get("sensor_frequency"),
+                                 "needs housing_mass > 0 for every recording (the sensor sits on the housing)")
         rmax = _upper(self.parameters.get("rpm"))
         for name in bearings:
             bpfo5 = 5 * get_bearing(name).frequency_factors()["bpfo"] * rmax / 60
@@ -174,17 +150,17 @@ class Recipe:
         """Scenario of recording i and the sampled values in the recipe's units."""
         rng = np.random.default_rng(np.random.SeedSequence([self.dataset["seed"], int(i)]))
         drawn = {}
-        for key in PARAMETERS:  # fixed order => same draws whatever is defined
+        for key in RECIPE_KEYS:  # fixed order => same draws whatever is defined
             spec = self.parameters.get(key)
             drawn[key] = _draw(spec, rng) if spec is not None else None
         seed = int(rng.integers(0, 2 ** 31 - 1))
         kw = dict(fault=fault, duration=self.dataset["duration"], settle_time=self.dataset["settle_time"],
                   fs=self.dataset["fs"], rtol=self.dataset["rtol"], seed=seed)
-        for key, (field, factor, _, kind) in PARAMETERS.items():
+        for key, p in RECIPE_KEYS.items():
             v = drawn[key]
-            if v is None or field is None:
+            if v is None or not p.scenario:
                 continue
-            kw[field] = (int(v) if kind == "int" else v) if factor is None else float(v) * factor
+            kw[p.name] = from_key_value(p, v, f"parameters.{key}")
         jit = drawn.get("geometry_jitter")
         if jit:
             b = get_bearing(kw.get("bearing", "paper"))
@@ -213,7 +189,9 @@ def _validate_dataset(d: dict) -> dict:
             raise ParameterError(f"dataset.{k}", d[k], f"unknown key; allowed: {', '.join(DATASET_KEYS)}")
     for k, (t, default, lo, hi, _) in DATASET_KEYS.items():
         v = _check_type(f"dataset.{k}", d.get(k, default), t)
-        if lo is not None and not (lo <= v <= hi):
+        if k in _FROM_TABLE:
+            v = from_key_value(PARAMETERS[k], v, f"dataset.{k}")
+        elif lo is not None and not (lo <= v <= hi):
             raise ParameterError(f"dataset.{k}", v, f"must be between {lo} and {hi}")
         out[k] = v
     from faultgen.io.schema import CHANNELS
@@ -235,32 +213,20 @@ def _validate_parameters(p: dict) -> dict:
         raise ParameterError("parameters", p, "must be a table")
     out = dict(DEFAULT_PARAMETERS)
     for k, spec in p.items():
-        if k not in PARAMETERS:
-            raise ParameterError(f"parameters.{k}", spec, f"unknown parameter; allowed: {', '.join(PARAMETERS)}")
+        if k not in RECIPE_KEYS:
+            raise ParameterError(f"parameters.{k}", spec, f"unknown parameter; allowed: {', '.join(RECIPE_KEYS)}")
         out[k] = _validate_spec(f"parameters.{k}", k, spec)
     return out
 
 
 def _validate_spec(name, key, spec):
-    field, factor, rng, kind = PARAMETERS[key]
-    if key == "bearing":
-        allowed = sorted(CATALOG)
-    elif key == "defect_profile":
-        allowed = ["rectangular", "geometric"]
-    elif key == "adc_bits":
-        allowed = list(range(0, 33))
-    else:
-        allowed = None
+    p = RECIPE_KEYS[key]
+    categorical = p.kind in ("choice", "int")
 
     def check_value(v):
-        if allowed is not None:
-            if v not in allowed:
-                raise ParameterError(name, v, f"must be one of {allowed}")
-            return v
-        v = _check_type(name, v, float)
-        lo, hi = rng
-        if not (lo <= v <= hi):
-            raise ParameterError(name, v, f"must be between {lo} and {hi}")
+        if p.kind == "float":
+            v = _check_type(name, v, float)
+        from_key_value(p, v, name)  # the same check a Scenario makes, on the SI value
         return v
 
     if not isinstance(spec, dict):
@@ -282,17 +248,14 @@ def _validate_spec(name, key, spec):
         spec["values"] = [check_value(v) for v in vals]
         w = spec.get("weights")
         if w is not None:
-            if not isinstance(w, list) or len(w) != len(vals) or any(not isinstance(x, (int, float)) or x < 0 for x in w) or sum(w) <= 0:
-                raise ParameterError(f"{name}.weights", w, f"must be {len(vals)} non-negative numbers with a positive sum")
+            if (not isinstance(w, list) or len(w) != len(vals)
+                    or any(isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) or x < 0
+                           for x in w) or sum(w) <= 0):
+                raise ParameterError(f"{name}.weights", w,
+                                     f"must be {len(vals)} finite non-negative numbers with a positive sum")
         return spec
-    if allowed is not None:
-        raise ParameterError(f"{name}.dist", dist, "categorical parameter: only dist = \"choice\"")
-    if dist == "normal":
-        for k in ("mean", "std", "low", "high"):
-            if k not in spec:
-                raise ParameterError(f"{name}.{k}", None, "required for dist = \"normal\" (truncated to [low, high])")
-        if spec["std"] <= 0:
-            raise ParameterError(f"{name}.std", spec["std"], "must be > 0")
+    if categorical:
+        raise ParameterError(f"{name}.dist", dist, f"{p.kind} parameter: only dist = \"choice\" or a fixed value")
     for k in ("low", "high"):
         if k not in spec:
             raise ParameterError(f"{name}.{k}", None, f"required for dist = \"{dist}\"")
@@ -301,7 +264,31 @@ def _validate_spec(name, key, spec):
         raise ParameterError(f"{name}.low", spec["low"], f"must be below high = {spec['high']} (empty or inverted range)")
     if dist == "loguniform" and spec["low"] <= 0:
         raise ParameterError(f"{name}.low", spec["low"], "must be > 0 for a log-uniform range")
+    if dist == "normal":
+        for k in ("mean", "std"):
+            if k not in spec:
+                raise ParameterError(f"{name}.{k}", None, "required for dist = \"normal\" (truncated to [low, high])")
+            v = spec[k]
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ParameterError(f"{name}.{k}", v, "must be a finite number")
+            spec[k] = float(v)
+        if spec["std"] <= 0:
+            raise ParameterError(f"{name}.std", spec["std"], "must be > 0")
+        mass = _normal_mass(spec)
+        if mass < MIN_NORMAL_MASS:
+            raise ParameterError(f"{name}.mean", spec["mean"],
+                                 f"leaves only {mass:.1e} of the normal distribution inside [low, high] = "
+                                 f"[{spec['low']}, {spec['high']}]; must leave >= {MIN_NORMAL_MASS:g}")
     return spec
+
+
+#: A truncated normal must keep at least this probability mass inside [low, high].
+MIN_NORMAL_MASS = 1e-3
+
+
+def _normal_mass(spec) -> float:
+    z = [(spec[k] - spec["mean"]) / (spec["std"] * math.sqrt(2)) for k in ("low", "high")]
+    return 0.5 * (math.erf(z[1]) - math.erf(z[0]))
 
 
 def _draw(spec, rng):
@@ -317,7 +304,10 @@ def _draw(spec, rng):
             v = rng.normal(spec["mean"], spec["std"])
             if spec["low"] <= v <= spec["high"]:
                 return float(v)
-        return float(np.clip(spec["mean"], spec["low"], spec["high"]))
+        from scipy.stats import truncnorm  # rejection failed (mass >= MIN_NORMAL_MASS): exact inverse CDF
+
+        a, b = ((spec[k] - spec["mean"]) / spec["std"] for k in ("low", "high"))
+        return float(truncnorm.ppf(rng.uniform(), a, b, loc=spec["mean"], scale=spec["std"]))
     vals = spec["values"]
     w = spec.get("weights")
     p = None if w is None else np.asarray(w, float) / sum(w)

@@ -7,7 +7,7 @@ the test bearing on the right.  Choices where the paper is silent (README, "Assu
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from functools import lru_cache
 
 from faultgen.errors import ParameterError, check_range
@@ -80,10 +80,6 @@ def get_rig(name: str = "paper", **kw) -> Rig:
         raise ParameterError("rig", name, f"must be one of {sorted(RIGS)}") from None
     kw = {k: v for k, v in kw.items() if v is not None}
     return factory(**kw)
-
-
-def with_elements(rig: Rig, elements: int) -> Rig:
-    return replace(rig, elements=elements)
 
 
 def linear_modes(rig: Rig, bearing_stiffness: float, rpm: float = 0.0, n_modes: int = 6):

@@ -5,137 +5,42 @@ gives the metadata columns of the Parquet row 1:1.
 """
 from __future__ import annotations
 
-import math
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import asdict, field, fields, make_dataclass, replace
 
 from faultgen.physics.bearing import Bearing, get_bearing
-from faultgen.errors import ParameterError, check_range
+from faultgen.errors import ParameterError
+from faultgen.parameters import PARAMETERS, SCENARIO_PARAMETERS, check
 
 #: Defect centre at the bottom of the outer race (angles from +x, counter-clockwise; y is up):
 #: gravity loads the bottom, so this is the load zone ("@6" in CWRU's notation).
-LOAD_ZONE_ANGLE = 1.5 * math.pi
+LOAD_ZONE_ANGLE = PARAMETERS["defect_angle"].default
 
-FAULTS = ("healthy", "outer")
-INTEGRATORS = ("dopri", "rk4")
-PROFILES = ("rectangular", "geometric")
+FAULTS = PARAMETERS["fault"].allowed_choices()
 
 
-@dataclass(frozen=True)
-class Scenario:
-    """One recording.  Units: SI (m, s, N, rad) unless the name says otherwise (rpm, _db).
+def _doc() -> str:
+    lines = ["One recording.  SI values (m, s, N, rad, Hz; rpm in rev/min).  Fields, from",
+             ":data:`faultgen.parameters.PARAMETERS` (default; allowed range in the recipe key's unit):", ""]
+    for p in SCENARIO_PARAMETERS.values():
+        lines.append(f"{p.name} [{p.group}]: {p.doc}; {p.describe_range()}.")
+    return "\n".join(lines)
 
-    rig / disk_positions / shaft_density: the rotor (see faultgen.physics.rig).
-    bearing: catalog name of both bearings; ball_diameter, pitch_diameter, n_balls, clearance
-        override the test bearing's catalog values (None = catalog).
-    fault: 'healthy' or 'outer'; defect_width W, defect_depth H [m]; defect_angle: centre of the
-        spall [rad, 3 pi/2 = bottom = load zone]; defect_profile: 'rectangular' (eqs. 9–10) or
-        'geometric' (ball rolls over the edges).
-    radial_load: extra downward load on the test bearing [N]; disk_eccentricity [m] (imbalance
-        of each disk, in phase); damping_ratio: modal damping of the linearized rotor [-];
-        contact_damping: Hunt–Crossley lubricant-film factor lambda [s/m]; cage_angle0 [rad].
-    duration [s] of the output after settle_time [s]; fs: output sampling rate [Hz].
-    integrator 'dopri' (adaptive, rtol) or 'rk4' (fixed step dt).
-    snr_db: white measurement noise on the shaft channels, relative to each channel (None = none);
-        seed: seed of noise, ball jitter and background.
 
-    Measurement chain (the housing accelerometer ``accel``; off when housing_mass = 0):
-    housing_mass [kg] of outer ring + housing on a support spring tuned to housing_frequency [Hz],
-    coupled to the shaft through the contact forces; sensor_frequency [Hz] / sensor_damping [-]:
-    the structural/mounting resonance between housing and accelerometer (0 = none);
-    accel_gain: transmission factor [-]; background_rms [m/s^2]: other rig components (shaft
-    harmonics + pink noise); accel_noise_rms [m/s^2]: white sensor noise; adc_bits: quantisation
-    (0 = none).  Kinematic irregularity: slip [-] slows the cage by that fraction; ball_jitter [-]
-    is the std of each ball's angular position as a fraction of the ball spacing;
-    speed_fluctuation [-] / speed_fluctuation_hz: sinusoidal shaft-speed modulation (random phase).
-    """
-
-    rpm: float = 1500.0
-    fault: str = "healthy"
-    rig: str = "paper"
-    disk_positions: tuple = (1 / 3, 2 / 3)
-    shaft_density: float | None = None
-    bearing: str = "paper"
-    ball_diameter: float | None = None
-    pitch_diameter: float | None = None
-    n_balls: int | None = None
-    clearance: float | None = None
-    defect_width: float = 1.0e-3
-    defect_depth: float = 0.2e-3
-    defect_angle: float = LOAD_ZONE_ANGLE
-    defect_profile: str = "rectangular"
-    radial_load: float = 0.0
-    disk_eccentricity: float = 10e-6
-    damping_ratio: float = 0.05
-    contact_damping: float = 10.0
-    cage_angle0: float = 0.0
-    duration: float = 1.0
-    settle_time: float = 0.1
-    fs: float = 20000.0
-    integrator: str = "dopri"
-    rtol: float = 1e-6
-    dt: float = 1e-6
-    snr_db: float | None = None
-    seed: int = 0
-    housing_mass: float = 0.0
-    housing_frequency: float = 1500.0
-    sensor_frequency: float = 0.0
-    sensor_damping: float = 0.05
-    accel_gain: float = 1.0
-    background_rms: float = 0.0
-    accel_noise_rms: float = 0.0
-    adc_bits: int = 0
-    slip: float = 0.0
-    ball_jitter: float = 0.0
-    speed_fluctuation: float = 0.0
-    speed_fluctuation_hz: float = 0.5
-
+class _ScenarioMethods:
     def __post_init__(self):
-        check_range("rpm", self.rpm, 0.0, 30000.0, lo_open=True)
-        if self.fault not in FAULTS:
-            raise ParameterError("fault", self.fault, f"must be one of {FAULTS}")
-        if self.defect_profile not in PROFILES:
-            raise ParameterError("defect_profile", self.defect_profile, f"must be one of {PROFILES}")
-        if self.integrator not in INTEGRATORS:
-            raise ParameterError("integrator", self.integrator, f"must be one of {INTEGRATORS}")
-        check_range("radial_load", self.radial_load, 0.0, 1e5)
-        check_range("disk_eccentricity", self.disk_eccentricity, 0.0, 1e-3)
-        check_range("damping_ratio", self.damping_ratio, 0.0, 1.0, hi_open=True)
-        check_range("contact_damping", self.contact_damping, 0.0, 1e4)
-        check_range("duration", self.duration, 0.0, 3600.0, lo_open=True)
-        check_range("settle_time", self.settle_time, 0.0, 60.0)
-        check_range("rtol", self.rtol, 1e-13, 1e-2)
-        check_range("dt", self.dt, 1e-9, 1e-3)
-        fs_max = 1.0 / self.dt if self.integrator == "rk4" else 1e6
-        what = f"1/dt = {fs_max:g} Hz (one RK4 step per sample at most)" if self.integrator == "rk4" else "1 MHz"
-        check_range("fs", self.fs, 100.0, fs_max, hi_open=False)
-        if self.fs > fs_max:
-            raise ParameterError("fs", self.fs, f"must be <= {what}")
+        for p in SCENARIO_PARAMETERS.values():
+            v = check(p, getattr(self, p.name))
+            if v is not getattr(self, p.name):
+                object.__setattr__(self, p.name, v)
+        if self.integrator == "rk4" and self.fs > 1.0 / self.dt:
+            raise ParameterError("fs", self.fs, f"must be <= 1/dt = {1.0 / self.dt:g} Hz (one RK4 step per sample at most)")
         if self.duration * self.fs < 16:
             raise ParameterError("duration", self.duration, f"must hold at least 16 samples at fs = {self.fs:g} Hz")
-        if self.snr_db is not None:
-            check_range("snr_db", self.snr_db, -40.0, 200.0)
-        check_range("housing_mass", self.housing_mass, 0.0, 1000.0)
-        check_range("housing_frequency", self.housing_frequency, 10.0, 50000.0)
-        check_range("sensor_frequency", self.sensor_frequency, 0.0, 100000.0)
-        check_range("sensor_damping", self.sensor_damping, 0.001, 1.0)
-        check_range("accel_gain", self.accel_gain, 0.0, 1e6)
-        check_range("background_rms", self.background_rms, 0.0, 1e6)
-        check_range("accel_noise_rms", self.accel_noise_rms, 0.0, 1e6)
-        check_range("slip", self.slip, 0.0, 0.1)
-        check_range("ball_jitter", self.ball_jitter, 0.0, 0.2)
-        check_range("speed_fluctuation", self.speed_fluctuation, 0.0, 0.2)
-        check_range("speed_fluctuation_hz", self.speed_fluctuation_hz, 0.01, 1000.0)
-        if not isinstance(self.adc_bits, int) or not 0 <= self.adc_bits <= 32:
-            raise ParameterError("adc_bits", self.adc_bits, "must be an integer 0 (off) .. 32")
         if self.sensor_frequency > 0 and self.housing_mass == 0:
             raise ParameterError("sensor_frequency", self.sensor_frequency,
                                  "needs a housing (housing_mass > 0): the sensor sits on the housing")
-        if not isinstance(self.seed, int) or self.seed < 0:
-            raise ParameterError("seed", self.seed, "must be a non-negative integer")
         b = self.test_bearing()  # validates geometry overrides
-        if self.fault == "outer":
-            check_range("defect_width", self.defect_width, 0.0, 0.05, lo_open=True)
-            check_range("defect_depth", self.defect_depth, 0.0, 0.05, lo_open=True)
+        if self.fault != "healthy":
             spacing = b.ball_spacing_angle * b.outer_race_diameter / 2
             if self.defect_width >= spacing:
                 raise ParameterError(
@@ -164,3 +69,15 @@ class Scenario:
     @classmethod
     def field_names(cls):
         return [f.name for f in fields(cls)]
+
+
+_TYPES = {"float": float, "int": int, "choice": str, "fractions": tuple}
+
+#: Scenario: a frozen dataclass whose fields, defaults and validation all come from the table.
+Scenario = make_dataclass(
+    "Scenario",
+    [(p.name, _TYPES[p.kind] | None if p.optional else _TYPES[p.kind], field(default=p.default))
+     for p in SCENARIO_PARAMETERS.values()],
+    bases=(_ScenarioMethods,), frozen=True)
+Scenario.__module__ = __name__
+Scenario.__doc__ = _doc()

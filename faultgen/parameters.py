@@ -1,0 +1,279 @@
+"""The one table of every parameter of a recording: name, unit, default, allowed range, doc, group.
+
+Everything else is derived from :data:`PARAMETERS`: the :class:`~faultgen.physics.scenario.Scenario`
+fields, defaults and validation; the recipe keys (``[parameters]`` of a dataset recipe) and their
+validation; every ``faultgen simulate`` flag; the dataset card's columns; ``faultgen parameters``.
+
+Values are SI inside (m, s, N, rad, Hz).  A parameter whose user-facing unit is not SI has a unit
+suffix in its *key* (recipe key and CLI flag): ``defect_width`` [m] is ``defect_width_mm`` in a
+recipe and ``--defect-width-mm`` on the command line; ``to_si`` converts (value_si = value * to_si).
+Ranges are given in the key's unit and checked on the SI value by :func:`check`, so a recipe and a
+Scenario accept exactly the same values.
+
+The table order is the order in which a recipe draws its random parameters: **append new parameters
+at the end, never reorder** (same recipe + seed must give the same bytes).
+"""
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+from faultgen.errors import ParameterError
+
+GROUPS = ("rig", "bearing", "defect", "operating", "measurement", "numerics")
+
+#: Fault kinds a bearing can carry; a recording's fault is 'healthy' or a '+'-joined sorted
+#: subset of these (e.g. 'inner+outer').  Defined once here; labels and class lists derive from it.
+FAULT_KINDS = ("outer",)
+HEALTHY = "healthy"
+
+
+def fault_names(kinds=FAULT_KINDS) -> tuple[str, ...]:
+    """'healthy', each single kind, then every combination ('+'-joined, names sorted)."""
+    out = [HEALTHY]
+    for r in range(1, len(kinds) + 1):
+        out += ["+".join(sorted(c)) for c in itertools.combinations(kinds, r)]
+    return tuple(out)
+
+
+def _bearing_names():
+    from faultgen.physics.bearing import CATALOG
+
+    return tuple(sorted(CATALOG))
+
+
+def _rig_names():
+    from faultgen.physics.rig import RIGS
+
+    return tuple(RIGS)
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One parameter.  ``low``/``high`` are in the key's unit (``None`` = unbounded)."""
+
+    name: str                 # Scenario field (SI value)
+    group: str                # one of GROUPS
+    kind: str                 # 'float', 'int', 'choice', 'fractions'
+    default: object           # SI default (None = take it from elsewhere, e.g. the bearing catalog)
+    doc: str                  # one line
+    unit: str = ""            # unit of the key ('' = dimensionless)
+    suffix: str = ""          # unit suffix of the key when the unit is not SI ('mm', 'deg', ...)
+    to_si: float = 1.0        # SI value = key value * to_si
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False
+    high_open: bool = False
+    choices: object = None    # tuple, or a callable returning one (resolved lazily)
+    optional: bool = False    # None is allowed (meaning: the default comes from elsewhere)
+    recipe: bool = True       # may appear in a recipe's [parameters]
+    scenario: bool = True     # is a Scenario field (False: a recipe-only sampling parameter)
+
+    @property
+    def key(self) -> str:
+        """Recipe key and (with dashes) CLI flag: the name plus the unit suffix where not SI."""
+        return f"{self.name}_{self.suffix}" if self.suffix else self.name
+
+    @property
+    def flag(self) -> str:
+        return "--" + self.key.replace("_", "-")
+
+    def allowed_choices(self) -> tuple:
+        c = self.choices
+        return tuple(c() if callable(c) else c)
+
+    def describe_range(self) -> str:
+        if self.kind == "choice":
+            return "one of " + ", ".join(map(str, self.allowed_choices()))
+        if self.kind == "fractions":
+            return "two fractions in (0, 1)"
+        lo = "" if self.low is None else ("(" if self.low_open else "[") + f"{self.low:g}"
+        hi = "" if self.high is None else f"{self.high:g}" + (")" if self.high_open else "]")
+        return f"{lo}, {hi}".strip(", ") + (f" {self.unit}" if self.unit else "")
+
+    def to_key_unit(self, value_si):
+        """SI value -> the key's unit (for display: cards, listings)."""
+        if value_si is None or self.kind not in ("float",):
+            return value_si
+        return value_si / self.to_si
+
+    def as_dict(self) -> dict:
+        return {"name": self.name, "key": self.key, "flag": self.flag, "group": self.group,
+                "kind": self.kind, "unit": self.unit, "to_si": self.to_si,
+                "default": self.to_key_unit(self.default), "range": self.describe_range(),
+                "low": self.low, "high": self.high, "low_open": self.low_open, "high_open": self.high_open,
+                "choices": list(self.allowed_choices()) if self.kind == "choice" else None,
+                "optional": self.optional, "recipe": self.recipe, "doc": self.doc}
+
+
+P = Parameter
+DEG = math.pi / 180
+
+#: Every parameter.  Order = recipe draw order (append only).
+PARAMETERS: dict[str, Parameter] = {p.name: p for p in [
+    P("bearing", "bearing", "choice", "paper", "catalog name of both bearings", choices=_bearing_names),
+    P("rpm", "operating", "float", 1500.0, "shaft speed", unit="rev/min", low=10.0, high=30000.0),
+    P("radial_load", "operating", "float", 0.0, "extra downward load on the test bearing", unit="N",
+      low=0.0, high=1e5),
+    P("clearance", "bearing", "float", None, "radial clearance per side, eq. 4 (default: catalog)",
+      unit="um", suffix="um", to_si=1e-6, low=0.0, high=100.0, optional=True),
+    P("geometry_jitter", "bearing", "float", 0.0,
+      "relative random perturbation of ball and pitch diameter (recipe sampling only)",
+      low=0.0, high=0.05, scenario=False),
+    P("defect_width", "defect", "float", 1.0e-3, "spall width W along the race, eqs. 9-10",
+      unit="mm", suffix="mm", to_si=1e-3, low=0.001, high=50.0),
+    P("defect_depth", "defect", "float", 0.2e-3, "spall depth H, eqs. 9-10", unit="mm", suffix="mm",
+      to_si=1e-3, low=0.001, high=50.0),
+    P("defect_angle", "defect", "float", 1.5 * math.pi,
+      "spall centre on the outer race, from +x counter-clockwise (270 = bottom = gravity load zone)",
+      unit="deg", suffix="deg", to_si=DEG, low=0.0, high=360.0),
+    P("defect_profile", "defect", "choice", "rectangular",
+      "drop profile: rectangular (eqs. 9-10) or geometric (ball rolls over the edges)",
+      choices=("rectangular", "geometric")),
+    P("disk_eccentricity", "rig", "float", 10e-6, "imbalance eccentricity of each disk (in phase)",
+      unit="um", suffix="um", to_si=1e-6, low=0.0, high=1000.0),
+    P("damping_ratio", "rig", "float", 0.05, "modal damping ratio of the linearized rotor",
+      low=0.0, high=1.0, high_open=True),
+    P("contact_damping", "bearing", "float", 10.0, "Hunt-Crossley lubricant-film factor lambda per ball",
+      unit="s/m", low=0.0, high=1e4),
+    P("snr_db", "measurement", "float", None, "white noise on the shaft channels at this SNR (none if unset)",
+      unit="dB", low=-40.0, high=200.0, optional=True),
+    P("cage_angle0", "bearing", "float", 0.0, "cage angle at t = 0", unit="deg", suffix="deg", to_si=DEG,
+      low=0.0, high=360.0),
+    P("housing_mass", "measurement", "float", 0.0,
+      "outer ring + housing mass on its support spring; > 0 adds the accel channel", unit="kg",
+      low=0.0, high=1000.0),
+    P("housing_frequency", "measurement", "float", 1500.0, "natural frequency of the housing on its support",
+      unit="Hz", low=10.0, high=50000.0),
+    P("sensor_frequency", "measurement", "float", 0.0,
+      "mounting/structural resonance between housing and accelerometer (0 = none)", unit="Hz",
+      low=0.0, high=1e5, high_open=True),
+    P("sensor_damping", "measurement", "float", 0.05, "damping ratio of the sensor resonance",
+      low=0.001, high=1.0),
+    P("accel_gain", "measurement", "float", 1.0, "transmission factor housing -> sensor", low=0.0, high=1e6),
+    P("background_rms", "measurement", "float", 0.0,
+      "other rig components (shaft harmonics, modulated noise, tones, impacts)", unit="m/s^2",
+      low=0.0, high=1e6),
+    P("accel_noise_rms", "measurement", "float", 0.0, "white sensor noise", unit="m/s^2", low=0.0, high=1e6),
+    P("adc_bits", "measurement", "int", 0, "ADC quantisation bits (0 = none)", low=0, high=32),
+    P("slip", "operating", "float", 0.0, "cage slip: the cage runs slower by this fraction", low=0.0, high=0.1),
+    P("ball_jitter", "bearing", "float", 0.0, "std of each ball's angular position / ball spacing",
+      low=0.0, high=0.2),
+    P("speed_fluctuation", "operating", "float", 0.0, "relative amplitude of sinusoidal shaft-speed modulation",
+      low=0.0, high=0.2),
+    P("speed_fluctuation_hz", "operating", "float", 0.5, "frequency of the shaft-speed modulation", unit="Hz",
+      low=0.01, high=1000.0),
+    P("fs", "measurement", "float", 20000.0, "output sampling rate", unit="Hz", low=100.0, high=1e6),
+    # -- not drawn by legacy recipes: appended after the parameters above --------------------------
+    P("fault", "defect", "choice", HEALTHY,
+      "healthy, a fault kind, or '+'-joined sorted kinds (recipes draw it from their class list)",
+      choices=fault_names, recipe=False),
+    P("rig", "rig", "choice", "paper", "rig preset (shaft, disks, bearing span)", choices=_rig_names),
+    P("disk_positions", "rig", "fractions", (1 / 3, 2 / 3), "disk positions as fractions of the bearing span",
+      recipe=False),
+    P("shaft_density", "rig", "float", None,
+      "shaft density (default: the paper's stated 1.094 kg shaft mass)", unit="kg/m^3",
+      low=100.0, high=50000.0, optional=True),
+    P("ball_diameter", "bearing", "float", None, "ball diameter D (default: catalog)", unit="mm", suffix="mm",
+      to_si=1e-3, low=0.5, high=500.0, optional=True),
+    P("pitch_diameter", "bearing", "float", None, "pitch diameter D_p (default: catalog)", unit="mm",
+      suffix="mm", to_si=1e-3, low=1.0, high=5000.0, optional=True),
+    P("n_balls", "bearing", "int", None, "number of balls Z (default: catalog)", low=3, high=200, optional=True),
+    P("duration", "numerics", "float", 1.0, "output length after the settle time", unit="s",
+      low=0.0, high=3600.0, low_open=True, recipe=False),
+    P("settle_time", "numerics", "float", 0.1, "discarded start-up (from static equilibrium)", unit="s",
+      low=0.0, high=60.0, recipe=False),
+    P("integrator", "numerics", "choice", "dopri", "adaptive Dormand-Prince 5(4) or fixed-step RK4",
+      choices=("dopri", "rk4")),
+    P("rtol", "numerics", "float", 1e-6, "relative tolerance of the adaptive integrator",
+      low=1e-13, high=1e-2, recipe=False),
+    P("dt", "numerics", "float", 1e-6, "fixed RK4 step", unit="s", low=1e-9, high=1e-3),
+    P("seed", "numerics", "int", 0, "seed of noise, ball jitter and background", low=0, high=2 ** 63 - 1,
+      recipe=False),
+]}
+del P
+
+#: Scenario fields, in table order.
+SCENARIO_PARAMETERS = {n: p for n, p in PARAMETERS.items() if p.scenario}
+#: Recipe keys -> parameter.
+RECIPE_KEYS = {p.key: p for p in PARAMETERS.values() if p.recipe}
+
+
+def check(p: Parameter, value, field: str | None = None):
+    """Validate an SI value of ``p``; returns it normalised (float/int/tuple).  One line on error."""
+    field = field or p.name
+    if value is None:
+        if p.optional:
+            return None
+        raise ParameterError(field, value, f"is required ({p.describe_range()})")
+    if p.kind == "choice":
+        allowed = p.allowed_choices()
+        if not isinstance(value, str) or value not in allowed:
+            raise ParameterError(field, value, f"must be one of {', '.join(allowed)}")
+        return value
+    if p.kind == "fractions":
+        try:
+            vals = tuple(float(v) for v in value)
+        except (TypeError, ValueError):
+            raise ParameterError(field, value, "must be two fractions in (0, 1), e.g. 0.33,0.67") from None
+        if len(vals) != 2 or not all(0.0 < v < 1.0 for v in vals):
+            raise ParameterError(field, value, "must be two fractions in (0, 1), e.g. 0.33,0.67")
+        return vals
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(field, value, f"must be a number in {p.describe_range()}")
+    if p.kind == "int":
+        if isinstance(value, float):
+            if not value.is_integer():
+                raise ParameterError(field, value, f"must be an integer in {p.describe_range()}")
+            value = int(value)
+        lo, hi = p.low, p.high
+    else:
+        value = float(value)
+        if not math.isfinite(value):
+            raise ParameterError(field, value, f"must be a finite number in {p.describe_range()}")
+        lo = None if p.low is None else p.low * p.to_si
+        hi = None if p.high is None else p.high * p.to_si
+    bad = (lo is not None and (value <= lo if p.low_open else value < lo)) or \
+          (hi is not None and (value >= hi if p.high_open else value > hi))
+    if bad:
+        if field == p.name:  # a Scenario (SI) value: name the key whose unit the range is in
+            note = f" (as {p.key})" if p.suffix else ""
+            raise ParameterError(field, value, f"must be in {p.describe_range()}{note}")
+        shown = value / p.to_si if p.kind == "float" else value
+        raise ParameterError(field, _fmt(shown), f"must be in {p.describe_range()}")
+    return value
+
+
+def _fmt(v):
+    return float(f"{v:.12g}") if isinstance(v, float) else v
+
+
+def from_key_value(p: Parameter, value, field: str | None = None):
+    """A value in the key's unit (recipe, CLI) -> validated SI value."""
+    if p.kind == "float" and value is not None and not isinstance(value, bool) and isinstance(value, (int, float)):
+        value = float(value) * p.to_si
+    return check(p, value, field)
+
+
+def table_rows() -> list[dict]:
+    """The table as plain dicts (``faultgen parameters --json``)."""
+    return [p.as_dict() for p in PARAMETERS.values()]
+
+
+def format_table() -> str:
+    """The table as aligned text, grouped (``faultgen parameters``)."""
+    lines = []
+    for g in GROUPS:
+        ps = [p for p in PARAMETERS.values() if p.group == g]
+        if not ps:
+            continue
+        lines.append(f"[{g}]")
+        w = max(len(p.key) for p in ps)
+        for p in ps:
+            d = p.to_key_unit(p.default)
+            default = "catalog/none" if d is None else (",".join(f"{x:.4g}" for x in d) if isinstance(d, tuple)
+                                                        else (f"{d:.6g}" if isinstance(d, float) else d))
+            extra = "" if p.recipe else "  (not a recipe key)"
+            lines.append(f"  {p.key:<{w}}  default {default}; {p.describe_range()}. {p.doc}{extra}")
+    return "\n".join(lines)
