@@ -23,6 +23,16 @@ def _defect_columns():
 DEFECT_COLUMNS = _defect_columns()
 
 
+#: Fault kind -> (row column of its characteristic frequency, multiple) drawn in the examples:
+#: a ball spall hits both races once per spin, so its line is 2 x BSF.
+CHARACTERISTIC = {"outer": ("bpfo_hz", 1), "inner": ("bpfi_hz", 1), "ball": ("bsf_hz", 2)}
+
+
+def manifest_classes(manifest: dict) -> list[str]:
+    """The dataset's class list (manifests without one are the binary healthy/outer task)."""
+    return list(manifest.get("classes", ["healthy", "outer"]))
+
+
 def write_card(out, manifest: dict) -> Path:
     import matplotlib
 
@@ -38,6 +48,7 @@ def write_card(out, manifest: dict) -> Path:
     columns = param_columns()
     cols = [c for c, _, _ in columns if c in have] + ["label", "split", "bearing"]
     meta = ds.to_table(columns=cols).to_pandas()
+    classes = manifest_classes(manifest)
     # histograms of the sampled parameters, by class
     pcols = [(c, f, lab) for c, f, lab in columns if c in meta and meta[c].nunique() > 1]
     figs = []
@@ -46,10 +57,10 @@ def write_card(out, manifest: dict) -> Path:
         nr = -(-len(pcols) // nc)
         fig, axs = plt.subplots(nr, nc, figsize=(11, 3 * nr), squeeze=False)
         for ax, (c, f, lab) in zip(axs.ravel(), pcols):
-            for lbl, name in ((0, "healthy"), (1, "outer")):
+            for lbl, name in enumerate(classes):
                 v = meta.loc[meta.label == lbl, c].to_numpy(float) * f
                 v = v[np.isfinite(v)]
-                if c in DEFECT_COLUMNS and lbl == 0:
+                if c in DEFECT_COLUMNS and name == "healthy":
                     continue
                 if v.size:
                     ax.hist(v, bins=20, alpha=0.6, label=name)
@@ -67,16 +78,16 @@ def write_card(out, manifest: dict) -> Path:
              "Synthetic bearing vibration recordings made by faultgen (physics-based rotor–bearing model).",
              "One Parquet row per recording; splits are per recording. Open with pandas, pyarrow or duckdb:", "",
              "```python", "import pandas as pd", f"df = pd.read_parquet('{out.name}/data')", "```", "",
-             "## Counts", "", "| split | healthy | outer |", "|---|---|---|"]
+             "## Counts", "", "| split | " + " | ".join(classes) + " |", "|---" * (len(classes) + 1) + "|"]
     for s, c in manifest["class_counts"].items():
-        lines.append(f"| {s} | {c['healthy']} | {c['outer']} |")
+        lines.append(f"| {s} | " + " | ".join(str(c.get(k, 0)) for k in classes) + " |")
     lines += ["", f"Channels: {', '.join(f'`{c}` [{u}]' for c, u in manifest['channel_units'].items())}; "
               f"fs = {manifest['fs']:g} Hz; default window {manifest['window']} samples.", "",
               "## Sampled parameters", "", "| parameter | min | max |", "|---|---|---|"]
     for c, f, lab in pcols:
         v = meta[c].to_numpy(float) * f
-        if c in DEFECT_COLUMNS:
-            v = v[meta.label.to_numpy() == 1]
+        if c in DEFECT_COLUMNS and "healthy" in classes:
+            v = v[meta.label.to_numpy() != classes.index("healthy")]
         v = v[np.isfinite(v)]
         if v.size:
             lines.append(f"| {lab} | {v.min():.4g} | {v.max():.4g} |")
@@ -96,11 +107,14 @@ def _examples(out, manifest, card, plt):
 
     ds = pads.dataset(str(out / "data"), format="parquet")
     ch = "ay" if "ay" in manifest["channels"] else manifest["channels"][0]
+    classes = manifest_classes(manifest)
     rows = {}
-    for batch in ds.to_batches(columns=[ch, "label", "fs", "bpfo_hz", "recording_id"], batch_size=16):
+    have = set(ds.schema.names)
+    cols = [ch, "label", "fs", "recording_id"] + [c for c in ("bpfo_hz", "bpfi_hz", "bsf_hz") if c in have]
+    for batch in ds.to_batches(columns=cols, batch_size=16):
         for r in batch.to_pylist():
             rows.setdefault(r["label"], r)
-        if len(rows) >= 2:
+        if len(rows) >= len(classes):
             break
     if not rows:
         return []
@@ -110,14 +124,18 @@ def _examples(out, manifest, card, plt):
         fs = r["fs"]
         n = min(x.size, int(0.1 * fs))
         axs[k, 0].plot(np.arange(n) / fs * 1e3, x[:n], lw=0.6)
-        axs[k, 0].set_title(f"{r['recording_id']} ({'outer' if lbl == 1 else 'healthy'}): {ch}", fontsize=9)
+        axs[k, 0].set_title(f"{r['recording_id']} ({manifest_classes(manifest)[lbl]}): {ch}", fontsize=9)
         axs[k, 0].set_xlabel("time [ms]")
+        name = classes[lbl]
+        col, mult = CHARACTERISTIC.get(name.split("+")[0], CHARACTERISTIC["outer"])
+        f0 = mult * r.get(col, r["bpfo_hz"])
         f, a = envelope_spectrum(x[None, :], fs)
-        sel = f < 6 * r["bpfo_hz"]
+        sel = f < 6 * max(f0, r["bpfo_hz"])
         axs[k, 1].plot(f[sel], a[0, sel], lw=0.7)
         for h in range(1, 6):
-            axs[k, 1].axvline(h * r["bpfo_hz"], color="r", ls=":", lw=0.7)
-        axs[k, 1].set_title("squared-envelope spectrum, BPFO harmonics dotted", fontsize=9)
+            axs[k, 1].axvline(h * f0, color="r", ls=":", lw=0.7)
+        what = f"{mult}x{col[:-3].upper()}" if mult != 1 else col[:-3].upper()
+        axs[k, 1].set_title(f"squared-envelope spectrum, {what} harmonics dotted", fontsize=9)
         axs[k, 1].set_xlabel("frequency [Hz]")
     fig.tight_layout()
     fig.savefig(card / "examples.png", dpi=100)

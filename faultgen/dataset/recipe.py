@@ -23,7 +23,7 @@ import numpy as np
 
 from faultgen.physics.bearing import get_bearing
 from faultgen.errors import ParameterError
-from faultgen.parameters import PARAMETERS, RECIPE_KEYS, from_key_value
+from faultgen.parameters import FAULT_KINDS, HEALTHY, PARAMETERS, RECIPE_KEYS, fault_names, from_key_value
 from faultgen.physics.scenario import Scenario
 
 SPLITS = ("train", "validation", "test")
@@ -35,7 +35,10 @@ DATASET_KEYS = {
     # key: (type, default, lo, hi, description)
     "name": (str, "dataset", None, None, "dataset name (used in recording ids)"),
     "recordings": (int, 100, 1, 10_000_000, "number of recordings"),
-    "healthy_fraction": (float, 0.5, 0.0, 1.0, "fraction of healthy recordings"),
+    "classes": (list, ["healthy", "outer"], None, None, "class list: fault names of faultgen.parameters"),
+    "class_weights": (list, [], None, None, "relative share of each class (default: healthy_fraction "
+                                            "healthy, the rest shared equally)"),
+    "healthy_fraction": (float, 0.5, 0.0, 1.0, "fraction of healthy recordings (without class_weights)"),
     "duration": (float, 0.5, None, None, ""),
     "settle_time": (float, 0.1, None, None, ""),
     "fs": (float, 20000.0, None, None, ""),
@@ -88,6 +91,8 @@ class Recipe:
 
     def with_overrides(self, recordings=None, duration=None, seed=None) -> "Recipe":
         ds = dict(self.dataset)
+        if ds["class_weights"]:
+            ds.pop("healthy_fraction")
         for k, v in (("recordings", recordings), ("duration", duration), ("seed", seed)):
             if v is not None:
                 ds[k] = v
@@ -127,16 +132,53 @@ class Recipe:
                                  f"must fit in one recording: <= duration x fs = {int(self.dataset['duration'] * fs)}")
 
     # -- sampling -----------------------------------------------------------------------------
+    @property
+    def classes(self) -> list[str]:
+        """The dataset's class list (fault names); a row's ``label`` is its index here."""
+        return list(self.dataset["classes"])
+
+    @property
+    def fault_kinds(self) -> list[str]:
+        """The fault kinds in the class list, in table order (the multi-hot vector's entries)."""
+        present = {k for c in self.classes if c != HEALTHY for k in c.split("+")}
+        return [k for k in FAULT_KINDS if k in present]
+
+    def label_of(self, fault: str) -> int:
+        return self.classes.index(fault)
+
+    def multi_hot(self, fault: str) -> list[int]:
+        kinds = set(fault.split("+")) if fault != HEALTHY else set()
+        return [int(k in kinds) for k in self.fault_kinds]
+
+    def class_counts(self) -> list[int]:
+        """Recordings per class: exact, healthy first by rounding, the rest by largest remainder."""
+        n = self.dataset["recordings"]
+        w = np.asarray(class_weights(self.dataset), float)
+        w = w / w.sum()
+        counts = np.zeros(len(w), int)
+        rest = list(range(len(w)))
+        if HEALTHY in self.classes:
+            h = self.classes.index(HEALTHY)
+            counts[h] = int(round(n * w[h]))
+            rest.remove(h)
+        m = n - counts.sum()
+        if rest:
+            share = w[rest] / w[rest].sum() * m if w[rest].sum() > 0 else np.full(len(rest), m / len(rest))
+            base = np.floor(share).astype(int)
+            order = np.argsort(-(share - base), kind="stable")[: m - base.sum()]
+            base[order] += 1
+            counts[rest] = base
+        return [int(c) for c in counts]
+
     def classes_and_splits(self):
         """Per recording: (fault, split). Exact class balance; splits stratified by class."""
         n = self.dataset["recordings"]
-        n_h = int(round(n * self.dataset["healthy_fraction"]))
         rng = np.random.default_rng(np.random.SeedSequence([self.dataset["seed"], 0xC1A55]))
-        faults = np.array(["healthy"] * n_h + ["outer"] * (n - n_h), dtype=object)
+        faults = np.array([c for c, k in zip(self.classes, self.class_counts()) for _ in range(k)], dtype=object)
         faults = faults[rng.permutation(n)]
         splits = np.empty(n, dtype=object)
         fr = self.dataset["splits"]
-        for cls in ("healthy", "outer"):
+        for cls in self.classes:
             idx = np.flatnonzero(faults == cls)
             idx = idx[rng.permutation(idx.size)]
             n_tr = int(round(fr["train"] * idx.size))
@@ -199,6 +241,7 @@ def _validate_dataset(d: dict) -> dict:
     if not out["channels"] or any(c not in ("x", "y", "ax", "ay", "accel") for c in out["channels"]):
         raise ParameterError("dataset.channels", out["channels"], "must be a non-empty subset of x, y, ax, ay, accel")
     assert set(CHANNELS) >= set(out["channels"])
+    _validate_classes(out, d)
     sp = out["splits"]
     if set(sp) != set(SPLITS) or any(not isinstance(v, (int, float)) or v < 0 for v in sp.values()):
         raise ParameterError("dataset.splits", sp, "must give train, validation, test fractions >= 0")
@@ -206,6 +249,33 @@ def _validate_dataset(d: dict) -> dict:
         raise ParameterError("dataset.splits", sp, "fractions must sum to 1 with train > 0")
     out["splits"] = {k: float(sp[k]) for k in SPLITS}
     return out
+
+
+def _validate_classes(out: dict, given: dict):
+    """classes: >= 2 distinct fault names the physics knows; class_weights: one finite share >= 0 each."""
+    allowed = fault_names()
+    cl = out["classes"]
+    if len(cl) < 2 or len(set(cl)) != len(cl) or any(not isinstance(c, str) or c not in allowed for c in cl):
+        raise ParameterError("dataset.classes", cl, f"must be >= 2 distinct names of {', '.join(allowed)}")
+    w = out["class_weights"]
+    if w and "healthy_fraction" in given:
+        raise ParameterError("dataset.healthy_fraction", given["healthy_fraction"],
+                             "give either class_weights or healthy_fraction, not both")
+    if w and (len(w) != len(cl) or sum(w) <= 0 or any(
+            isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) or x < 0 for x in w)):
+        raise ParameterError("dataset.class_weights", w,
+                             f"must be {len(cl)} finite non-negative numbers with a positive sum")
+    out["class_weights"] = [float(x) for x in w]
+
+
+def class_weights(dataset: dict) -> list[float]:
+    """Shares of the classes: ``class_weights`` if given, else ``healthy_fraction`` healthy and the
+    rest shared equally by the other classes."""
+    if dataset["class_weights"]:
+        return list(dataset["class_weights"])
+    cl, hf = dataset["classes"], dataset["healthy_fraction"]
+    others = [c for c in cl if c != HEALTHY]
+    return [hf if c == HEALTHY else (1.0 - hf if HEALTHY in cl else 1.0) / len(others) for c in cl]
 
 
 def _validate_parameters(p: dict) -> dict:

@@ -56,7 +56,9 @@ class _ScenarioMethods:
 
     @property
     def label(self) -> int:
-        return 0 if self.fault == "healthy" else 1
+        """Index of the fault in the canonical class list :func:`faultgen.parameters.fault_names`
+        (healthy 0, outer 1, ...); a dataset relabels by its own ``classes``."""
+        return FAULTS.index(self.fault)
 
     def replace(self, **kw) -> "Scenario":
         return replace(self, **kw)
