@@ -5,19 +5,45 @@ import json
 import sys
 
 
+def load_recipe(path):
+    """Recipe.load with the file's own problems as one-line errors: unreadable, a folder, not
+    UTF-8 (naming the byte offset)."""
+    from pathlib import Path
+
+    from faultgen.dataset.recipe import Recipe
+    from faultgen.errors import ParameterError
+
+    p = Path(path)
+    if p.is_dir():
+        raise ParameterError("recipe", str(p), "must be a TOML file, not a folder")
+    if p.is_file():
+        try:
+            p.read_bytes().decode("utf-8")
+        except UnicodeDecodeError as e:
+            raise ParameterError("recipe", str(p), f"must be UTF-8 text (byte {e.start} is not UTF-8)") from None
+        except OSError as e:
+            raise ParameterError("recipe", str(p), f"must be a readable file ({e.strerror})") from None
+    return Recipe.load(p)
+
+
 def cmd_generate(a):
     from faultgen.dataset.generate import generate, summary
-    from faultgen.dataset.recipe import Recipe
 
-    recipe = Recipe.load(a.recipe).with_overrides(recordings=a.recordings, duration=a.duration, seed=a.seed)
+    recipe = load_recipe(a.recipe).with_overrides(recordings=a.recordings, duration=a.duration, seed=a.seed)
     manifest = generate(recipe, a.out, jobs=a.jobs, backend=a.backend, scheduler=a.scheduler,
-                        overwrite=a.overwrite, progress=not a.quiet)
+                        overwrite=a.overwrite, progress=not a.quiet, max_failures=a.max_failures)
     print(summary(manifest))
+    if manifest.get("failed"):
+        print(f"faultgen generate: {len(manifest['failed'])} recording(s) failed to simulate; the dataset in "
+              f"{a.out} is complete but smaller (see 'failed' in manifest.json)", file=sys.stderr)
+        raise SystemExit(1)
 
 
 def cmd_import(a):
-    from faultgen.io.parquet import write_rows
+    from faultgen.io.parquet import check_output_file, write_rows
     from faultgen.realdata.importers import import_cwru, import_mfpt
+
+    check_output_file(a.out)  # before reading anything: a folder / read-only / file-parent --out
 
     if a.dataset == "cwru":
         row = import_cwru(a.file, channel=a.channel, fs=a.fs, rpm=a.rpm, bearing=a.bearing)
@@ -27,6 +53,30 @@ def cmd_import(a):
     print(json.dumps({k: row[k] for k in ("recording_id", "fault", "label", "fs", "rpm", "bearing", "bpfo_hz")}))
 
 
+def _nonneg_int(text):
+    import argparse
+
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {v}")
+    return v
+
+
+def _positive_int(text):
+    import argparse
+
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {v}")
+    return v
+
+
 def register(sub):
     s = sub.add_parser("generate", help="generate a dataset from a recipe (parallel, resumable)",
                        description="Simulate every recording of RECIPE into Parquet shards + manifest + card. "
@@ -34,7 +84,7 @@ def register(sub):
                                    "A killed run resumes where it stopped when rerun with the same arguments.")
     s.add_argument("recipe", help="recipe TOML (see datasets/*.toml)")
     s.add_argument("--out", required=True, help="output folder")
-    s.add_argument("--jobs", type=int, default=1, help="parallel workers (default 1)")
+    s.add_argument("--jobs", type=_positive_int, default=1, help="parallel workers (default 1)")
     s.add_argument("--backend", choices=["loky", "dask"], default="loky",
                    help="joblib backend: loky (local processes) or dask (a Dask distributed cluster)")
     s.add_argument("--scheduler", default=None, metavar="ADDR",
@@ -44,6 +94,10 @@ def register(sub):
     s.add_argument("--duration", type=float, default=None, help="override the recipe's duration [s]")
     s.add_argument("--seed", type=int, default=None, help="override the recipe's master seed")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.add_argument("--max-failures", type=_nonneg_int, default=None, metavar="N",
+                   help="abort when more than N recordings fail to simulate (each is retried once with a "
+                        "tighter tolerance first); default: no limit, failures are listed in the manifest "
+                        "and the exit status is 1")
     s.set_defaults(func=cmd_generate)
 
     s = sub.add_parser("import", help="convert a real recording (CWRU, MFPT .mat) into faultgen's row schema",

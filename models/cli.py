@@ -39,7 +39,7 @@ def cmd_evaluate(a):
 def cmd_predict(a):
     from .train import predict
 
-    df = predict(a.model, a.input, channel=a.channel)
+    df = predict(a.model, a.input, channel=a.channel, allow_resample=a.allow_resample)
     if a.out:
         try:
             df.to_csv(a.out, index=False)
@@ -111,13 +111,16 @@ def register(sub):
         "predict", help="per-recording defect probability for the rows of a Parquet file (CSV)",
         formatter_class=fmt,
         description="Columns: recording_id, p_defect (mean window probability), prediction\n"
-                    "('outer' if p_defect > 0.5 else 'healthy'). Rows at another sampling rate are\n"
-                    "resampled to the model's. Every row needs rpm and bpfo_hz (or bearing geometry).\n\n"
+                    "('outer' if p_defect > 0.5 else 'healthy'). Rows at a higher sampling rate are\n"
+                    "resampled to the model's; lower rates are refused unless --allow-resample. Every row needs rpm and bpfo_hz (or bearing geometry).\n\n"
                     + TRUST)
     s.add_argument("--model", required=True, metavar="runs/NAME/MODEL", help="a model folder written by train")
     s.add_argument("--input", required=True, metavar="FILE.parquet", help="rows in faultgen's row schema")
     s.add_argument("--out", default=None, metavar="PRED.csv", help="write CSV here (default: stdout)")
     s.add_argument("--channel", default=None, help="read this channel instead of the model's (e.g. accel)")
+    s.add_argument("--allow-resample", action="store_true",
+                   help="accept rows sampled below the model's rate (upsampled: their Nyquist is below the "
+                        "model's band, predictions are unreliable)")
     s.set_defaults(func=cmd_predict)
 
     def _sim2real_eval(a):

@@ -10,20 +10,17 @@ model needs are read: the signal channel plus the scalar metadata below.
 """
 from __future__ import annotations
 
-import math
-import re
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pyarrow as pa
-import pyarrow.parquet as pq
 
 from faultgen.errors import FaultgenError
-from faultgen.io.parquet import read_json
-
-SPLITS = ("train", "validation", "test")
+from faultgen.io import dataset as _io
+from faultgen.io.dataset import SPLITS, manifest_fs  # noqa: F401  (re-exported)
+from faultgen.io.parquet import read_schema_names, read_table
 
 #: Scalar columns read along with the signal (those present in the file).
 META_COLUMNS = ("recording_id", "source", "label", "fault", "fs", "rpm", "bpfo_hz", "n_balls",
@@ -36,52 +33,25 @@ META_COLUMNS = ("recording_id", "source", "label", "fault", "fs", "rpm", "bpfo_h
 #: vertical shaft displacement, else the first channel.
 CHANNEL_PREFERENCE = ("accel", "ay", "y")
 
-_SHARD_RE = re.compile(r"^(?P<split>[a-z]+)-(?P<i>\d{5})-of-(?P<n>\d{5})\.parquet$")
-
-
 def load_manifest(data_dir) -> dict:
-    """``DIR/manifest.json`` as a dict (FaultgenError if missing or not JSON)."""
-    d = Path(data_dir)
-    if not d.is_dir():
-        raise FaultgenError(f"dataset folder {d} does not exist")
-    p = d / "manifest.json"
-    if not p.is_file():
-        raise FaultgenError(f"{p} not found: is {d} a faultgen dataset (faultgen generate ... --out {d})?")
-    m = read_json(p)
-    if not isinstance(m, dict):
-        raise FaultgenError(f"{p} must hold a JSON object")
-    return m
+    """``DIR/manifest.json`` as a dict (FaultgenError if missing, not JSON or of an unknown schema)."""
+    return _io.load_manifest(data_dir)
+
+
+def open_dataset(data_dir, verify: bool | None = None) -> _io.Dataset:
+    """The checked dataset (:func:`faultgen.io.dataset.open_dataset`: complete, checksums verified)."""
+    return _io.open_dataset(data_dir, verify=_io.env_verify_default() if verify is None else verify)
 
 
 def split_files(data_dir, split: str) -> list[Path]:
-    """Shard files of ``split``, sorted; FaultgenError when none exist or shards are missing."""
+    """Shard files of ``split`` of a checked dataset, in order; FaultgenError when there are none."""
     if split not in SPLITS:
         raise FaultgenError(f"split = {split!r} is invalid: must be one of {SPLITS}")
-    d = Path(data_dir) / "data"
-    files = []
-    totals = set()
-    for p in sorted(d.glob(f"{split}-*-of-*.parquet")):
-        m = _SHARD_RE.match(p.name)
-        if m and m["split"] == split:
-            files.append((int(m["i"]), p))
-            totals.add(int(m["n"]))
-    if not files:
-        raise FaultgenError(f"no '{split}' shards in {d} (expected {split}-00000-of-NNNNN.parquet)")
-    if len(totals) != 1:
-        raise FaultgenError(f"'{split}' shards in {d} disagree on the shard count: {sorted(totals)}")
-    n = totals.pop()
-    have = sorted(i for i, _ in files)
-    if have != list(range(n)):
-        missing = sorted(set(range(n)) - set(have))
-        raise FaultgenError(f"'{split}' split in {d} is incomplete: shards {missing[:5]} of {n} missing")
-    return [p for _, p in sorted(files)]
+    return open_dataset(data_dir).split_files(split)
 
 
 def file_columns(path) -> list[str]:
-    try:
-        return pq.read_schema(path).names
-    except (OSError, pa.ArrowException) as e:
-        raise FaultgenError(f"cannot read Parquet file {path}: {e}") from None
+    return read_schema_names(path)
 
 
 def default_channel(manifest: dict | None, columns) -> str:
@@ -137,7 +107,19 @@ def _signal_arrays(col: pa.ChunkedArray, ids) -> list:
     return out
 
 
-def read_files(paths, channel: str | None = None, manifest: dict | None = None) -> RowBatch:
+def pq_schema_versions(p, t) -> list:
+    """Schema versions a file declares: its key-value metadata and its rows' column."""
+    md = t.schema.metadata or {}
+    out = []
+    if b"faultgen_schema_version" in md:
+        try:
+            out.append(int(md[b"faultgen_schema_version"]))
+        except ValueError:
+            raise FaultgenError(f"{p}: faultgen_schema_version metadata is not an integer") from None
+    return out
+
+
+def read_files(paths, channel: str | None = None, manifest: dict | None = None, ds=None) -> RowBatch:
     """Read Parquet row files (same schema) into a :class:`RowBatch` of ``channel``.
 
     ``channel=None`` picks :func:`default_channel`.  Missing metadata columns become NaN/None.
@@ -159,10 +141,11 @@ def read_files(paths, channel: str | None = None, manifest: dict | None = None) 
             raise FaultgenError(f"{p} has no channel {ch!r} (signal channels here: {have or 'none'}{hint})")
         channel = ch
         want = [c for c in META_COLUMNS if c in cols] + [ch]
-        try:
-            t = pq.read_table(p, columns=want)
-        except (OSError, pa.ArrowException) as e:
-            raise FaultgenError(f"cannot read Parquet file {p}: {e}") from None
+        t = read_table(p, columns=want)
+        if ds is not None:
+            _io.check_rows_against_manifest(
+                ds, p, t.column("fs").to_pylist() if "fs" in want else (),
+                pq_schema_versions(p, t))
         meta = t.drop_columns([ch]).to_pandas()
         if "recording_id" not in meta:
             meta["recording_id"] = [f"{p.stem}:{i}" for i in range(len(meta))]
@@ -183,16 +166,7 @@ def read_files(paths, channel: str | None = None, manifest: dict | None = None) 
     return RowBatch(meta, signals, channel)
 
 
-def read_split(data_dir, split: str, channel: str | None = None) -> RowBatch:
-    """All rows of one split of a dataset folder."""
-    manifest = load_manifest(data_dir)
-    return read_files(split_files(data_dir, split), channel=channel, manifest=manifest)
-
-
-def manifest_fs(manifest: dict) -> float | None:
-    fs = manifest.get("fs")
-    try:
-        fs = float(fs)
-    except (TypeError, ValueError):
-        return None
-    return fs if math.isfinite(fs) and fs > 0 else None
+def read_split(data_dir, split: str, channel: str | None = None, ds=None) -> RowBatch:
+    """All rows of one split of a checked dataset folder (the rows' fs must agree with the manifest)."""
+    ds = ds if ds is not None else open_dataset(data_dir)
+    return read_files(ds.split_files(split), channel=channel, manifest=ds.manifest, ds=ds)

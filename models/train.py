@@ -25,7 +25,7 @@ from faultgen.errors import FaultgenError, ParameterError
 
 from . import baselines
 from .artifacts import MODEL_NAMES, CNNModel, load_model, new_model
-from .data import SPLITS, default_channel, file_columns, load_manifest, manifest_fs, read_split, split_files
+from .data import SPLITS, default_channel, file_columns, load_manifest, manifest_fs, open_dataset, read_split
 from .metrics import THRESHOLD, evaluate_probabilities
 from .windows import WindowSpec, make_windows
 
@@ -77,10 +77,12 @@ def _resolve_models(model) -> list[str]:
 def resolve_spec(data_dir, channel=None, window=None, hop=None, fs=None, train_batch=None) -> WindowSpec:
     """Window spec of a training run: explicit arguments, else the manifest (``window``, ``hop``,
     ``fs``, channel preference of :func:`models.data.default_channel`), else defaults
-    (window 2048, hop = window // 2, fs = most common rate of the training rows)."""
+    (window 2048, hop = window // 2).  ``fs``: the rows' own rate (most common rate of the
+    training rows) wins; the manifest's is used only when the rows carry none (a manifest that
+    contradicts the rows is refused when they are read)."""
     manifest = load_manifest(data_dir)
     if channel is None:
-        channel = default_channel(manifest, file_columns(split_files(data_dir, "train")[0]))
+        channel = default_channel(manifest, file_columns(open_dataset(data_dir).split_files("train")[0]))
     if window is None:
         window = manifest.get("window", DEFAULT_WINDOW)
     try:
@@ -89,12 +91,12 @@ def resolve_spec(data_dir, channel=None, window=None, hop=None, fs=None, train_b
         raise ParameterError("window", window, "must be an integer number of samples") from None
     if hop is None:
         hop = manifest.get("hop", max(1, window // 2))
-    if fs is None:
-        fs = manifest_fs(manifest)
     if fs is None and train_batch is not None:
         vals = train_batch.meta["fs"].dropna()
         if len(vals):
             fs = float(vals.mode().iloc[0])
+    if fs is None:
+        fs = manifest_fs(manifest)
     if fs is None:
         raise FaultgenError(f"no sampling rate: {data_dir}/manifest.json has no 'fs' and the rows no 'fs' column")
     return WindowSpec(channel, float(fs), int(window), int(hop))
@@ -141,18 +143,18 @@ def train(data_dir, model="all", out_dir="runs/default", seed: int = 0, epochs: 
         raise ParameterError("seed", seed, "must be a non-negative integer")
     log = _log(progress)
     data_dir, out_dir = Path(data_dir), Path(out_dir)
-    load_manifest(data_dir)
-    tr_files = split_files(data_dir, "train")
-    ch = channel or default_channel(load_manifest(data_dir), file_columns(tr_files[0]))
-    batches = {"train": read_split(data_dir, "train", ch)}
-    try:
-        split_files(data_dir, "validation")
-        batches["validation"] = read_split(data_dir, "validation", ch)
-    except FaultgenError as e:
-        if "no 'validation' shards" not in str(e):
-            raise
+    from faultgen.io.parquet import check_output_dir
+
+    ds = open_dataset(data_dir)  # manifest, completeness and shard checksums
+    check_output_dir(out_dir)  # before any work: a read-only / file --out fails in one line
+    tr_files = ds.split_files("train")
+    ch = channel or default_channel(ds.manifest, file_columns(tr_files[0]))
+    batches = {"train": read_split(data_dir, "train", ch, ds=ds)}
+    if ds.has_split("validation"):
+        batches["validation"] = read_split(data_dir, "validation", ch, ds=ds)
+    else:
         log("no validation split: CNN trains all epochs, feature models use their default settings")
-    batches["test"] = read_split(data_dir, "test", ch)
+    batches["test"] = read_split(data_dir, "test", ch, ds=ds)
     _check_disjoint(batches)
     spec = resolve_spec(data_dir, ch, window, hop, fs, batches["train"])
     log(f"channel {spec.channel!r} at {spec.fs:g} Hz, window {spec.window}, hop {spec.hop}")
@@ -216,7 +218,9 @@ def train(data_dir, model="all", out_dir="runs/default", seed: int = 0, epochs: 
         "bins": edges, "models": results,
     }
     metrics = _jsonable(metrics)
-    (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    from faultgen.io.parquet import write_json_atomic
+
+    write_json_atomic(out_dir / "metrics.json", metrics)
     write_report(out_dir, metrics, tables, cnn_history)
     log(f"wrote {out_dir / 'metrics.json'} and {out_dir / 'report.md'}")
     return metrics
@@ -234,15 +238,63 @@ def _write_predictions(rec: pd.DataFrame, path: Path):
     df.to_csv(path, index=False)
 
 
+def _model_spec_and_kind(model_path):
+    """(WindowSpec, kind, pickled?) of a model folder from its config.json alone: nothing is
+    unpickled, so inputs can be checked before a (possibly untrusted) joblib file is opened."""
+    from .artifacts import CONFIG_FILE
+    from .windows import WindowSpec
+
+    d = Path(model_path)
+    if d.is_file():
+        d = d.parent
+    if not d.is_dir():
+        raise FaultgenError(f"model folder {d} does not exist")
+    cpath = d / CONFIG_FILE
+    if not cpath.is_file():
+        raise FaultgenError(f"{cpath} not found: {d} is not a saved model (expected runs/NAME/MODEL)")
+    from faultgen.io.parquet import read_json
+
+    cfg = read_json(cpath)
+    try:
+        spec = WindowSpec.from_dict(cfg["spec"])
+    except (KeyError, TypeError, ValueError, FaultgenError) as e:
+        raise FaultgenError(f"{cpath} is not a faultgen model config ({type(e).__name__}: {e})") from None
+    return spec, cfg.get("kind"), any(d.glob("*.joblib")) or any(d.glob("*.pkl"))
+
+
+def _load_trusted(model_path, pickled: bool):
+    if pickled:
+        from .cli import TRUST
+
+        print(f"faultgen: note: loading a pickled model from {model_path}. {TRUST}", file=sys.stderr)
+    return load_model(model_path)
+
+
+def check_input_rate(batch, spec, allow_resample: bool = False, what: str = "input"):
+    """Refuse rows the model would have to upsample: their Nyquist ``fs/2`` is below the model's
+    band (0 .. ``spec.fs/2``), so part of what the model looks at is empty and a 100 Hz recording
+    would be resampled 200x.  ``allow_resample=True`` accepts them (results are then unreliable)."""
+    if allow_resample:
+        return
+    fs = batch.meta["fs"]
+    for rid, f in zip(batch.meta["recording_id"], fs):
+        if f == f and float(f) < spec.fs * (1 - 1e-9):
+            raise FaultgenError(
+                f"{what}: recording {rid!r} has fs = {float(f):g} Hz (Nyquist {float(f) / 2:g} Hz), below the "
+                f"model's band 0-{spec.fs / 2:g} Hz (it would be resampled {spec.fs / float(f):.3g}x); "
+                "pass --allow-resample to predict anyway")
+
+
 def evaluate(model_path, data_dir, split: str = "test", channel: str | None = None) -> dict:
     """Metrics of the saved model ``model_path`` on ``split`` of ``data_dir``: per window, per
     recording, breakdowns and inference speed.  ``channel`` reads another column than the one the
     model was trained on (e.g. ``accel`` of real data for a model trained on simulated ``ay``).
-    Only for trusted model folders (joblib = pickle)."""
+    Only for trusted model folders (joblib = pickle): the data is checked before it is loaded."""
     if split not in SPLITS:
         raise ParameterError("split", split, f"must be one of {SPLITS}")
-    m = load_model(model_path)
-    b = read_split(data_dir, split, channel or m.spec.channel)
+    spec, _, pickled = _model_spec_and_kind(model_path)
+    b = read_split(data_dir, split, channel or spec.channel)
+    m = _load_trusted(model_path, pickled)
     w = make_windows(b, m.spec, require_labels=True)
     p, dt = _timed_predict(m, w)
     res, _, _ = evaluate_probabilities(w, p)
@@ -252,19 +304,22 @@ def evaluate(model_path, data_dir, split: str = "test", channel: str | None = No
     return _jsonable(out)
 
 
-def predict(model_path, parquet_file, channel: str | None = None) -> pd.DataFrame:
+def predict(model_path, parquet_file, channel: str | None = None, allow_resample: bool = False) -> pd.DataFrame:
     """``DataFrame(recording_id, p_defect, prediction)`` for every row of ``parquet_file``.
 
     ``p_defect`` = mean of the window probabilities of the recording; ``prediction`` is
-    ``'outer'`` when ``p_defect > 0.5`` else ``'healthy'``.  Rows at another sampling rate are
-    resampled to the model's.  ``channel`` overrides the model's channel (e.g. ``accel``).
-    Only for trusted model folders (joblib = pickle).
+    ``'outer'`` when ``p_defect > 0.5`` else ``'healthy'``.  Rows at a higher sampling rate are
+    resampled to the model's; rows below it are refused unless ``allow_resample``
+    (:func:`check_input_rate`).  ``channel`` overrides the model's channel (e.g. ``accel``).
+    The input is read and checked before the model is loaded (joblib = pickle: trusted folders only).
     """
     from .data import read_files
     from .metrics import per_recording
 
-    m = load_model(model_path)
-    b = read_files(parquet_file, channel=channel or m.spec.channel)
+    spec, _, pickled = _model_spec_and_kind(model_path)
+    b = read_files(parquet_file, channel=channel or spec.channel)
+    check_input_rate(b, spec, allow_resample, what=str(parquet_file))
+    m = _load_trusted(model_path, pickled)
     w = make_windows(b, m.spec, require_labels=False)
     p = m.predict_proba(w)
     rec = per_recording(w.recording_id, w.label, p)

@@ -77,20 +77,72 @@ def test_same_dataset_whatever_the_jobs_and_backend(ds, recipe, tmp_path):
     assert shard_hashes(m1) == shard_hashes(m3)
 
 
-def test_resume_after_kill_gives_same_dataset(ds, recipe, tmp_path):
+def _killed_run(recipe, out, monkeypatch, at_recording):
+    """Run generate until recording ``at_recording`` is reached, then 'kill' it (KeyboardInterrupt)."""
+    import faultgen.dataset.generate as g
+
+    real = g.simulate_recording
+
+    def dying(recipe_, i, *a, **k):
+        if i == at_recording:
+            raise KeyboardInterrupt
+        return real(recipe_, i, *a, **k)
+
+    monkeypatch.setattr(g, "simulate_recording", dying)
+    with pytest.raises(KeyboardInterrupt):
+        generate(recipe, out, jobs=1, progress=False, make_card=False)
+    monkeypatch.setattr(g, "simulate_recording", real)
+
+
+def test_resume_after_kill_gives_same_dataset(ds, recipe, tmp_path, monkeypatch, capsys):
     _, m1 = ds
     out = tmp_path / "r"
-    generate(recipe, out, jobs=1, progress=False, make_card=False)
-    # simulate a crash: manifest never written, one shard missing, a half-written temp file
-    (out / "manifest.json").unlink()
-    victim = out / m1["shards"][1]["file"]
-    victim.unlink()
-    (out / "data" / f".{victim.name}.abc.tmp").write_bytes(b"partial")
-    (out / ".faultgen-recipe.json").write_text(json.dumps({"fingerprint": recipe.fingerprint(), "source": ""}))
+    plans = __import__("faultgen.dataset.generate", fromlist=["x"]).plan_shards(recipe)[0]
+    _killed_run(recipe, out, monkeypatch, plans[2].recordings[0])  # two shards finished
+    assert not (out / "manifest.json").exists() and (out / ".faultgen-recipe.json").exists()
+    assert len(list((out / "data").glob("*.parquet"))) == 2
+    (out / "data" / f".{plans[2].filename}.abc.tmp").write_bytes(b"partial")  # a killed writer's temp file
     m2 = generate(recipe, out, jobs=2, progress=False, make_card=False)
     assert shard_hashes(m2) == shard_hashes(m1)
-    assert m2["generation"]["shards_written"] == 1
-    assert not list((out / "data").glob(".*.tmp"))
+    assert m2["generation"]["shards_written"] == len(plans) - 2 and m2["generation"]["shards_resumed"] == 2
+    assert not list((out / "data").glob(".*"))  # no temp files, no sidecars left
+
+
+def test_resume_rejects_modified_or_foreign_shards(ds, recipe, tmp_path, monkeypatch, capsys):
+    import faultgen.dataset.generate as g
+
+    _, m1 = ds
+    out = tmp_path / "r"
+    plans = g.plan_shards(recipe)[0]
+    _killed_run(recipe, out, monkeypatch, plans[3].recordings[0])  # three shards finished
+    capsys.readouterr()
+    d = out / "data"
+    # 1. shard bytes modified (same row count): checksum mismatch
+    f0 = d / plans[0].filename
+    f0.write_bytes(f0.read_bytes()[:-9] + b"123456789")
+    # 2. a shard from another faultgen version: its sidecar's build fingerprint differs
+    sc1 = d / f".{plans[1].filename}.json"
+    meta = json.loads(sc1.read_text())
+    meta["build_fingerprint"] = "0" * 16
+    sc1.write_text(json.dumps(meta))
+    # 3. a shard with no provenance record
+    (d / f".{plans[2].filename}.json").unlink()
+    m2 = generate(recipe, out, jobs=1, progress=False, make_card=False)
+    err = capsys.readouterr().err
+    assert f"regenerating {f0}: checksum mismatch" in err
+    assert f"regenerating {d / plans[1].filename}: written by another recipe or faultgen" in err
+    assert f"regenerating {d / plans[2].filename}: no provenance record" in err
+    assert shard_hashes(m2) == shard_hashes(m1)
+    assert m2["generation"]["shards_resumed"] == 0
+
+
+def test_build_fingerprint_includes_code_version(recipe, monkeypatch):
+    import faultgen
+    from faultgen.dataset.generate import build_fingerprint
+
+    a = build_fingerprint(recipe)
+    monkeypatch.setattr(faultgen, "__version__", "99.0")
+    assert build_fingerprint(recipe) != a
 
 
 def test_never_overwrites_without_flag(ds, recipe):

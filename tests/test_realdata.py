@@ -189,7 +189,7 @@ def test_import_mfpt_errors(tmp_path):
     scipy.io.savemat(str(tmp_path / "x.mat"), {"X097_DE_time": np.zeros((5, 1))})
     with pytest.raises(FaultgenError, match="no struct 'bearing'"):
         import_mfpt(tmp_path / "x.mat")
-    scipy.io.savemat(str(tmp_path / "y.mat"), {"bearing": {"gs": np.zeros(10), "load": 0}})
+    scipy.io.savemat(str(tmp_path / "y.mat"), {"bearing": {"gs": np.zeros(100), "load": 0}})
     with pytest.raises(FaultgenError, match="sampling rate"):
         import_mfpt(tmp_path / "y.mat")
     (tmp_path / "z.mat").write_text("not a mat file at all")

@@ -11,16 +11,31 @@ import hashlib
 import json
 import os
 import platform
-import shutil
 import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from faultgen.errors import FaultgenError, ParameterError
 from faultgen.dataset.recipe import SPLITS, Recipe
 
-STATE_FILE = ".faultgen-recipe.json"
+STATE_FILE = ".faultgen-recipe.json"  # present while a run is unfinished: the folder is faultgen's
+MANIFEST = "manifest.json"
+CARD_README = "README.md"
+SIDECAR = ".{name}.json"  # data/.{shard}.json: provenance of a shard written by an unfinished run
+TIGHTER_RTOL = 10.0  # a recording that fails is retried once with rtol / TIGHTER_RTOL
+MIN_RTOL = 1e-12
+
+
+def build_fingerprint(recipe: Recipe) -> str:
+    """Recipe fingerprint + faultgen version + row-schema version: what a resumed shard must match."""
+    from faultgen import __version__
+    from faultgen.io.schema import SCHEMA_VERSION
+
+    text = json.dumps({"recipe": recipe.fingerprint(), "faultgen": __version__, "schema": SCHEMA_VERSION})
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 @dataclass(frozen=True)
@@ -29,29 +44,84 @@ class ShardPlan:
     index: int
     count: int
     recordings: tuple  # recording indices
+    faults: tuple = ()  # fault of each recording (so a task carries only its own shard's labels)
+    order: int = 0  # position in the manifest
 
     @property
     def filename(self) -> str:
         return f"{self.split}-{self.index:05d}-of-{self.count:05d}.parquet"
 
 
+_FAULT_CODES = ("healthy", "outer")
+
+
+class ShardPlanner:
+    """The shards of a recipe, made on demand: a 10 M-recording recipe with shard_size 1 costs a few
+    int8/int64 arrays (~100 MB), not 10 M ShardPlan objects up front."""
+
+    def __init__(self, recipe: Recipe):
+        faults, splits = recipe.classes_and_splits()
+        self.faults = np.fromiter((_FAULT_CODES.index(f) for f in faults), dtype=np.int8, count=len(faults))
+        split_codes = np.fromiter((SPLITS.index(s) for s in splits), dtype=np.int8, count=len(splits))
+        del faults, splits
+        self.S = int(recipe.dataset["shard_size"])
+        self.idx = {sp: np.flatnonzero(split_codes == k) for k, sp in enumerate(SPLITS)}
+        del split_codes
+        self.count = {sp: (-(-len(v) // self.S) if len(v) else 0) for sp, v in self.idx.items()}
+        self.offset, o = {}, 0
+        for sp in SPLITS:
+            self.offset[sp] = o
+            o += self.count[sp]
+        self.n_shards = o
+
+    def __len__(self):
+        return self.n_shards
+
+    def plan(self, split: str, k: int) -> ShardPlan:
+        rec = self.idx[split][k * self.S:(k + 1) * self.S]
+        return ShardPlan(split, k, self.count[split], tuple(int(i) for i in rec),
+                         tuple(_FAULT_CODES[c] for c in self.faults[rec]), self.offset[split] + k)
+
+    def __iter__(self):
+        for sp in SPLITS:
+            for k in range(self.count[sp]):
+                yield self.plan(sp, k)
+
+    def by_name(self, name: str):
+        from faultgen.io.dataset import SHARD_RE
+
+        m = SHARD_RE.match(name)
+        if not m or m["split"] not in SPLITS:
+            return None
+        sp, k, n = m["split"], int(m["i"]), int(m["n"])
+        if n != self.count[sp] or not 0 <= k < n:
+            return None
+        return self.plan(sp, k)
+
+    def class_counts(self) -> dict:
+        counts = {}
+        for sp in SPLITS:
+            f = self.faults[self.idx[sp]]
+            counts[sp] = {"healthy": int((f == 0).sum()), "outer": int((f == 1).sum())}
+        return counts
+
+
 def plan_shards(recipe: Recipe):
+    """All shard plans (a list; for small recipes and tests — :class:`ShardPlanner` is the lazy one)."""
+    planner = ShardPlanner(recipe)
     faults, splits = recipe.classes_and_splits()
-    S = recipe.dataset["shard_size"]
-    plans = []
-    for split in SPLITS:
-        idx = [i for i, s in enumerate(splits) if s == split]
-        n = max(1, -(-len(idx) // S)) if idx else 0
-        for k in range(n):
-            plans.append(ShardPlan(split, k, n, tuple(idx[k * S:(k + 1) * S])))
-    return plans, faults, splits
+    return list(planner), faults, splits
 
 
-def simulate_recording(recipe: Recipe, i: int, fault: str, split: str) -> dict:
-    """Row of recording i (pure function of recipe and i)."""
+def simulate_recording(recipe: Recipe, i: int, fault: str, split: str, rtol: float | None = None) -> dict:
+    """Row of recording i (pure function of recipe and i; ``rtol`` overrides the recipe's)."""
+    from dataclasses import replace
+
     from faultgen.physics.simulate import simulate
 
     sc, drawn = recipe.scenario(i, fault)
+    if rtol is not None:
+        sc = replace(sc, rtol=rtol)
     rid = f"{recipe.dataset['name']}-{i:06d}"
     rec = simulate(sc, recording_id=rid)
     row = rec.to_row()
@@ -68,131 +138,382 @@ def simulate_recording(recipe: Recipe, i: int, fault: str, split: str) -> dict:
     return row
 
 
-def build_shard(recipe_dict: dict, plan: ShardPlan, faults, splits, out_dir: str) -> dict:
-    """Worker: simulate one shard and write it atomically. Returns its manifest entry."""
-    from faultgen.io.parquet import write_rows
+def _simulate_with_retry(recipe: Recipe, i: int, fault: str, split: str):
+    """(row, None, retried) or (None, failure record, True): a SimulationError is retried once with
+    a tighter tolerance; a second failure is recorded with the parameters and both reasons."""
+    from faultgen.errors import SimulationError
+
+    try:
+        return simulate_recording(recipe, i, fault, split), None, False
+    except SimulationError as e1:
+        rtol = max(MIN_RTOL, recipe.dataset["rtol"] / TIGHTER_RTOL)
+        try:
+            return simulate_recording(recipe, i, fault, split, rtol=rtol), None, True
+        except SimulationError as e2:
+            _, drawn = recipe.scenario(i, fault)
+            return None, {"recording_index": int(i), "recording_id": f"{recipe.dataset['name']}-{i:06d}",
+                          "split": split, "fault": fault, "parameters": _plain(drawn),
+                          "reason": str(e2), "first_reason": str(e1), "retry_rtol": rtol}, True
+
+
+def _plain(d):
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, (np.floating, np.integer)):
+            v = v.item()
+        out[k] = v if isinstance(v, (int, float, str, bool)) or v is None else str(v)
+    return out
+
+
+def build_shard(recipe_dict: dict, plan: ShardPlan, out_dir: str, build_fp: str) -> dict:
+    """Worker: simulate one shard, write it atomically, then its provenance sidecar. Returns its
+    manifest entry (with the failed recordings, if any; a shard whose every recording failed is
+    not written)."""
+    from faultgen.io.parquet import sha256_file, write_json_atomic, write_rows
 
     recipe = Recipe.from_dict(recipe_dict)
     t0 = time.perf_counter()
-    rows = [simulate_recording(recipe, i, faults[i], splits[i]) for i in plan.recordings]
+    rows, failed, retried = [], [], []
+    for i, fault in zip(plan.recordings, plan.faults):
+        row, fail, was_retried = _simulate_with_retry(recipe, i, fault, plan.split)
+        if row is not None:
+            rows.append(row)
+            if was_retried:
+                retried.append(int(i))
+        else:
+            failed.append(fail)
     t_sim = time.perf_counter() - t0
     path = Path(out_dir) / "data" / plan.filename
-    write_rows(rows, path)
-    return {"file": f"data/{plan.filename}", "split": plan.split, "rows": len(rows),
-            "sha256": _sha256(path), "sim_wall_s": t_sim, "total_wall_s": time.perf_counter() - t0,
-            "simulated_s": sum(r["duration"] + recipe.dataset["settle_time"] for r in rows)}
+    entry = {"file": f"data/{plan.filename}", "split": plan.split, "rows": len(rows), "sha256": None,
+             "sim_wall_s": t_sim, "simulated_s": sum(r["duration"] + recipe.dataset["settle_time"] for r in rows),
+             "failed": failed, "retried": retried}
+    if rows:
+        write_rows(rows, path)
+        entry["sha256"] = sha256_file(path)
+    write_json_atomic(path.with_name(SIDECAR.format(name=plan.filename)),
+                      {"build_fingerprint": build_fp, **{k: entry[k] for k in ("file", "rows", "sha256", "failed", "retried")}})
+    entry["total_wall_s"] = time.perf_counter() - t0
+    return entry
 
 
 def _sha256(path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
+    from faultgen.io.parquet import sha256_file
+
+    return sha256_file(path)
 
 
-def _existing_ok(path: Path, rows: int) -> bool:
+# -- what in OUT is faultgen's -------------------------------------------------------------------
+def _card_is_ours(out: Path, manifest: dict | None, rel: str) -> bool:
+    rec = (manifest or {}).get("card_files")
+    p = out / rel
+    if isinstance(rec, dict):
+        return rel in rec and p.is_file() and _sha256(p) == rec[rel]
+    # manifests before card checksums: the card's own header / figure names
+    if manifest is None:
+        return False
+    if rel == CARD_README:
+        try:
+            with open(p, encoding="utf-8") as f:
+                return f.readline().startswith("# Dataset card: ")
+        except (OSError, UnicodeDecodeError):
+            return False
+    return rel in ("card/examples.png", "card/parameters.png")
+
+
+def _inventory(out: Path, planner: "ShardPlanner | None", manifest: dict | None, partial: bool):
+    """(owned files, first foreign file or None): everything under ``out`` sorted into what this
+    faultgen dataset (complete: manifest; unfinished: state file) wrote and what it did not."""
+    owned, foreign = [], None
+    listed = {Path(e["file"]).name for e in (manifest or {}).get("shards", []) if isinstance(e, dict)
+              and isinstance(e.get("file"), str)}
+    for p in sorted(out.rglob("*")):
+        rel = p.relative_to(out).as_posix()
+        if p.is_dir() and not p.is_symlink():
+            if rel in ("data", "card"):
+                continue
+            ok = False
+        elif rel in (MANIFEST, STATE_FILE) or (rel.startswith(".") and rel.endswith(".tmp") and "/" not in rel):
+            ok = p.is_file() and not p.is_symlink()
+        elif rel.startswith("data/"):
+            name = rel[5:]
+            if p.is_symlink() or "/" in name:
+                ok = False
+            elif name.startswith(".") and (name.endswith(".tmp") or (name.endswith(".parquet.json"))):
+                ok = True  # temp files of a killed writer, provenance sidecars
+            elif name.endswith(".parquet"):
+                ok = name in listed or (partial and planner is not None and _is_faultgen_parquet(p))
+            else:
+                ok = False
+        elif rel == CARD_README or rel.startswith("card/"):
+            ok = _card_is_ours(out, manifest, rel)
+        else:
+            ok = False
+        if ok:
+            owned.append(p)
+        elif foreign is None:
+            foreign = p
+    return owned, foreign
+
+
+def _is_faultgen_parquet(p: Path) -> bool:
+    """A Parquet file faultgen wrote (its key-value metadata), readable or not."""
     import pyarrow.parquet as pq
 
     try:
-        return pq.ParquetFile(path).metadata.num_rows == rows
-    except Exception:
-        return False
+        return b"faultgen_schema_version" in (pq.read_schema(p).metadata or {})
+    except Exception:  # noqa: BLE001 - a truncated shard of a killed run has no footer
+        sc = p.with_name(SIDECAR.format(name=p.name))
+        return sc.exists()
+
+
+def _first_file(out: Path):
+    """The first thing under ``out`` other than empty folders (None: nothing)."""
+    for dirpath, dirnames, filenames in os.walk(out):
+        for n in sorted(filenames):
+            return Path(dirpath) / n
+        for n in sorted(dirnames):
+            if os.path.islink(os.path.join(dirpath, n)):
+                return Path(dirpath) / n
+    return None
+
+
+def _refuse_foreign(out: Path, foreign: Path, what: str):
+    kind = "folder" if foreign.is_dir() else "file"
+    raise FaultgenError(f"{out} holds {kind} {foreign} that faultgen did not write; {what} "
+                        "(faultgen only removes or replaces what it wrote: move it away or choose another --out)")
+
+
+def _remove(owned, out: Path):
+    for p in sorted(owned, key=lambda q: len(q.parts), reverse=True):
+        if p.is_file() or p.is_symlink():
+            p.unlink()
+    for sub in ("card", "data"):
+        d = out / sub
+        if d.is_dir() and not any(d.iterdir()):
+            d.rmdir()
+
+
+def _check_scheduler(scheduler: str):
+    """Fail fast (a few seconds, one line) when the Dask scheduler cannot be reached."""
+    import socket
+    from urllib.parse import urlparse
+
+    u = urlparse(scheduler if "://" in scheduler else f"tcp://{scheduler}")
+    try:
+        host, port = u.hostname, u.port
+    except ValueError:
+        host = port = None
+    if u.scheme not in ("tcp", "tls") or not host or not port:
+        raise ParameterError("scheduler", scheduler, "must be a Dask scheduler address tcp://HOST:PORT")
+    try:
+        with socket.create_connection((host, port), timeout=3.0):
+            pass
+    except OSError as e:
+        raise FaultgenError(f"cannot reach the Dask scheduler at {scheduler}: {e.strerror or e}") from None
 
 
 def generate(recipe: Recipe, out, jobs: int = 1, backend: str = "loky", scheduler: str | None = None,
-             overwrite: bool = False, progress: bool = True, make_card: bool = True) -> dict:
+             overwrite: bool = False, progress: bool = True, make_card: bool = True,
+             max_failures: int | None = None, log=None) -> dict:
     """Generate the dataset of ``recipe`` into ``out``; returns the manifest (dict).
 
     Deterministic: the same recipe gives byte-identical shards whatever ``jobs``/``backend``.
-    Resumable: complete shards of an interrupted run with the same recipe are kept.
+    Resumable: a shard of an unfinished run is kept only if its sidecar's build fingerprint (recipe,
+    faultgen version, schema version) and sha256 match; otherwise the reason is logged and the
+    shard is regenerated.  Safe: ``out`` must be empty or a faultgen dataset; ``overwrite`` removes
+    only what faultgen wrote; anything else in ``out`` is refused, naming it.
+    Failures: a recording whose simulation fails twice (second try with a tighter tolerance) is
+    listed under ``manifest["failed"]``; more than ``max_failures`` aborts (FaultgenError) with the
+    finished shards kept for a resume.
     """
     import joblib
     from tqdm.auto import tqdm
 
+    from faultgen.io.parquet import check_output_dir, write_json_atomic
+
+    if log is None:
+        def log(msg):
+            print(f"faultgen generate: {msg}", file=sys.stderr)
     if backend not in ("loky", "dask", "sequential"):
         raise ParameterError("backend", backend, "must be 'loky', 'dask' or 'sequential'")
-    if not isinstance(jobs, int) or jobs < 1:
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise ParameterError("jobs", jobs, "must be an integer >= 1")
+    if max_failures is not None and (isinstance(max_failures, bool) or not isinstance(max_failures, int)
+                                     or max_failures < 0):
+        raise ParameterError("max_failures", max_failures, "must be an integer >= 0")
+    if scheduler is not None:
+        if backend != "dask":
+            raise ParameterError("scheduler", scheduler, "needs --backend dask")
+        _check_scheduler(scheduler)
     out = Path(out)
-    manifest_path = out / "manifest.json"
+    manifest_path = out / MANIFEST
     state_path = out / STATE_FILE
-    fp = recipe.fingerprint()
-    if manifest_path.exists() and not overwrite:
-        raise FaultgenError(f"{out} already holds a complete dataset (manifest.json); pass --overwrite to replace it")
-    if overwrite and out.exists():
-        for sub in ("data", "card"):
-            shutil.rmtree(out / sub, ignore_errors=True)
-        for f in (manifest_path, out / "README.md", state_path):
-            f.unlink(missing_ok=True)
-    if state_path.exists():
-        prev = json.loads(state_path.read_text())
-        if prev.get("fingerprint") != fp:
-            raise FaultgenError(f"{out} holds a partial dataset of another recipe ({prev.get('source')}); "
-                                f"pass --overwrite to discard it or choose another --out")
-    (out / "data").mkdir(parents=True, exist_ok=True)
-    for tmp in (out / "data").glob(".*.tmp"):  # leftovers of a killed writer
-        tmp.unlink()
-    state_path.write_text(json.dumps({"fingerprint": fp, "source": recipe.source}))
+    fp, bfp = recipe.fingerprint(), build_fingerprint(recipe)
+    if out.exists() and not out.is_dir():
+        raise FaultgenError(f"output folder {out} is a file")
 
-    plans, faults, splits = plan_shards(recipe)
-    expected = {p.filename for p in plans}
-    for f in (out / "data").glob("*.parquet"):
-        if f.name not in expected:
-            raise FaultgenError(f"{f} does not belong to this recipe; pass --overwrite or use an empty --out")
-    todo, done = [], []
-    for p in plans:
-        path = out / "data" / p.filename
-        if path.exists() and _existing_ok(path, len(p.recordings)):
-            done.append({"file": f"data/{p.filename}", "split": p.split, "rows": len(p.recordings),
-                         "sha256": _sha256(path), "resumed": True})
+    planner = ShardPlanner(recipe)
+    old_manifest = None
+    if manifest_path.is_file():
+        from faultgen.io.parquet import read_json
+
+        old_manifest = read_json(manifest_path)
+        if not isinstance(old_manifest, dict) or "recipe_fingerprint" not in old_manifest:
+            _refuse_foreign(out, manifest_path, "it is not a faultgen manifest")
+    partial = state_path.is_file()
+    if out.is_dir() and old_manifest is None and not partial:
+        foreign = _first_file(out)  # not a faultgen dataset: it must be empty
+        if foreign is not None:
+            _refuse_foreign(out, foreign, "it is not a faultgen dataset (no manifest.json), refusing to write here")
+    elif out.is_dir():
+        owned, foreign = _inventory(out, planner, old_manifest, partial)
+        if foreign is not None:
+            _refuse_foreign(out, foreign, "refusing to write here" if not overwrite else "not overwriting")
+        if old_manifest is not None and not overwrite:
+            raise FaultgenError(f"{out} already holds a complete dataset (manifest.json); pass --overwrite to replace it")
+        if partial and not overwrite:
+            from faultgen.io.parquet import read_json
+
+            prev = read_json(state_path)
+            if not isinstance(prev, dict) or prev.get("fingerprint") != fp:
+                src = prev.get("source") if isinstance(prev, dict) else None
+                raise FaultgenError(f"{out} holds a partial dataset of another recipe ({src}); "
+                                    f"pass --overwrite to discard it or choose another --out")
+        if overwrite:
+            if not os.access(out, os.W_OK | os.X_OK):
+                raise FaultgenError(f"output folder {out} is read-only")
+            try:
+                _remove(owned, out)
+            except OSError as e:
+                raise FaultgenError(f"cannot remove the old dataset in {out}: {e.strerror} ({e.filename})") from None
+    check_output_dir(out / "data")
+    data = out / "data"
+    for tmp in data.glob(".*.tmp"):  # leftovers of a killed writer
+        tmp.unlink()
+    for tmp in out.glob(".*.tmp"):
+        tmp.unlink()
+    write_json_atomic(state_path, {"fingerprint": fp, "build_fingerprint": bfp, "source": recipe.source})
+
+    # resume: accept a shard only with a matching sidecar (build fingerprint, sha256)
+    done, todo_names = [], set()
+    present = {p.name for p in data.glob("*.parquet")} | {p.name[1:-5] for p in data.glob(".*.parquet.json")}
+    for name in sorted(present):
+        plan = planner.by_name(name)
+        shard, sc = data / name, data / SIDECAR.format(name=name)
+        if plan is None:  # a faultgen shard of another plan (another recipe)
+            log(f"removing {shard}: not a shard of this recipe")
+            shard.unlink(missing_ok=True)
+            sc.unlink(missing_ok=True)
+            continue
+        reason = _resume_problem(shard, sc, bfp, len(plan.recordings))
+        if reason is None:
+            from faultgen.io.parquet import read_json
+
+            meta = read_json(sc)
+            done.append({"file": f"data/{name}", "split": plan.split, "rows": meta["rows"], "sha256": meta["sha256"],
+                         "failed": meta.get("failed", []), "retried": meta.get("retried", []), "resumed": True})
         else:
-            todo.append(p)
+            log(f"regenerating {shard}: {reason}")
+            shard.unlink(missing_ok=True)
+            sc.unlink(missing_ok=True)
+            todo_names.add(name)
+    done_names = {Path(e["file"]).name for e in done}
     n_total = recipe.dataset["recordings"]
-    n_done = sum(e["rows"] for e in done)
+    n_done = sum(len(planner.by_name(Path(e["file"]).name).recordings) for e in done)
     t0 = time.perf_counter()
     entries = list(done)
+    n_failed = [sum(len(e["failed"]) for e in done)]
+    if max_failures is not None and n_failed[0] > max_failures:
+        raise FaultgenError(f"{n_failed[0]} recordings failed in the resumed shards, more than --max-failures "
+                            f"{max_failures}")
     rd = recipe.to_dict()
+    todo = (p for p in planner if p.filename not in done_names)
     bar = tqdm(total=n_total, initial=n_done, unit="rec", desc=f"generate {recipe.dataset['name']}",
                disable=not progress, smoothing=0.1, dynamic_ncols=True)
     try:
-        if todo:
-            tasks = (joblib.delayed(build_shard)(rd, p, faults, splits, str(out)) for p in todo)
+        if True:  # the todo generator is empty when everything was resumed
             if backend == "sequential" or (jobs == 1 and backend == "loky"):
-                results = (build_shard(rd, p, faults, splits, str(out)) for p in todo)
-                _consume(results, entries, bar)
+                results = (build_shard(rd, p, str(out), bfp) for p in todo)
+                _consume(results, entries, bar, n_failed, max_failures)
             elif backend == "loky":
+                tasks = (joblib.delayed(build_shard)(rd, p, str(out), bfp) for p in todo)
                 par = joblib.Parallel(n_jobs=jobs, backend="loky", return_as="generator_unordered")
-                _consume(par(tasks), entries, bar)
+                _consume(par(tasks), entries, bar, n_failed, max_failures)
             else:
-                _run_dask(tasks, jobs, scheduler, entries, bar)
+                tasks = (joblib.delayed(build_shard)(rd, p, str(out), bfp) for p in todo)
+                _run_dask(tasks, jobs, scheduler, entries, bar, n_failed, max_failures)
     finally:
         bar.close()
     wall = time.perf_counter() - t0
-    manifest = _manifest(recipe, out, plans, faults, splits, entries, wall)
-    if make_card:
+    manifest = _manifest(recipe, planner, entries, wall)
+    if make_card and any(e["rows"] for e in entries):
         from faultgen.dataset.card import write_card
 
-        write_card(out, manifest)
-    _write_json_atomic(manifest_path, manifest)
+        try:
+            write_card(out, manifest)
+        except OSError as e:
+            raise FaultgenError(f"cannot write the dataset card in {out}: {e.strerror} ({e.filename})") from None
+        manifest["card_files"] = {p.relative_to(out).as_posix(): _sha256(p)
+                                  for p in [out / CARD_README, *sorted((out / "card").glob("*"))] if p.is_file()}
+    write_json_atomic(manifest_path, manifest)
+    for sc in data.glob(".*.parquet.json"):
+        sc.unlink()
     state_path.unlink(missing_ok=True)
     return manifest
 
 
-def _consume(results, entries, bar):
+def _resume_problem(shard: Path, sidecar: Path, bfp: str, n_planned: int) -> str | None:
+    """Why an existing shard cannot be kept (None = keep it)."""
+    from faultgen.io.parquet import read_json
+
+    if not sidecar.is_file():
+        return "no provenance record (written by a writer that was killed, or not by this run)"
+    try:
+        meta = read_json(sidecar)
+    except FaultgenError:
+        return "its provenance record is unreadable"
+    if not isinstance(meta, dict):
+        return "its provenance record is not a JSON object"
+    if meta.get("build_fingerprint") != bfp:
+        return "written by another recipe or faultgen/schema version (build fingerprint differs)"
+    rows, sha = meta.get("rows"), meta.get("sha256")
+    if not isinstance(rows, int) or rows + len(meta.get("failed", [])) != n_planned:
+        return "its provenance record does not match the planned recordings"
+    if rows == 0:
+        return None if not shard.exists() else "a shard of failed recordings should not exist"
+    if not shard.is_file():
+        return "the shard file is missing"
+    if _sha256(shard) != sha:
+        return "checksum mismatch (truncated or modified)"
+    return None
+
+
+def _consume(results, entries, bar, n_failed, max_failures):
     for e in results:
         entries.append(e)
-        bar.update(e["rows"])
-        if e.get("sim_wall_s"):
+        bar.update(e["rows"] + len(e["failed"]))
+        if e.get("sim_wall_s") and e["total_wall_s"] > 0:
             bar.set_postfix(sim_s_per_wall_s=f"{e['simulated_s'] / e['total_wall_s']:.1f}")
+        n_failed[0] += len(e["failed"])
+        if max_failures is not None and n_failed[0] > max_failures:
+            if hasattr(results, "close"):
+                results.close()
+            f = e["failed"][-1]
+            raise FaultgenError(
+                f"aborted: {n_failed[0]} recordings failed to simulate, more than --max-failures {max_failures} "
+                f"(last: {f['recording_id']}: {f['reason']}); the {len(entries)} finished shards are kept, "
+                "rerun the same command to resume")
 
 
-def _run_dask(tasks, jobs, scheduler, entries, bar):
+def _run_dask(tasks, jobs, scheduler, entries, bar, n_failed, max_failures):
     import joblib
     from dask.distributed import Client, LocalCluster
 
     if scheduler:
-        client = Client(scheduler)
+        try:
+            client = Client(scheduler, timeout=5)
+        except (OSError, TimeoutError) as e:
+            raise FaultgenError(f"cannot connect to the Dask scheduler at {scheduler}: {e}") from None
         cluster = None
     else:
         cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None)
@@ -200,7 +521,7 @@ def _run_dask(tasks, jobs, scheduler, entries, bar):
     try:
         with joblib.parallel_config(backend="dask"):
             par = joblib.Parallel(n_jobs=-1, return_as="generator_unordered")
-            _consume(par(tasks), entries, bar)
+            _consume(par(tasks), entries, bar, n_failed, max_failures)
     finally:
         client.close()
         if cluster is not None:
@@ -219,23 +540,24 @@ def _versions() -> dict:
             "scipy": scipy.__version__, "numba": numba.__version__, "pyarrow": pyarrow.__version__}
 
 
-def _manifest(recipe, out, plans, faults, splits, entries, wall) -> dict:
+def _manifest(recipe, planner, entries, wall) -> dict:
     from faultgen.io.schema import CHANNELS, SCHEMA_VERSION
 
-    order = {p.filename: k for k, p in enumerate(plans)}
-    entries = sorted(entries, key=lambda e: order[Path(e["file"]).name])
-    counts = {s: {"healthy": 0, "outer": 0} for s in SPLITS}
-    for f, s in zip(faults, splits):
-        counts[s][f] += 1
+    def order(e):
+        return planner.by_name(Path(e["file"]).name).order
+
+    entries = sorted(entries, key=order)
     new = [e for e in entries if not e.get("resumed")]
     sim_s = sum(e.get("simulated_s", 0.0) for e in new)
     sim_wall = sum(e.get("sim_wall_s", 0.0) for e in new)
     tot_wall = sum(e.get("total_wall_s", 0.0) for e in new)
-    return {
+    failed = [f for e in entries for f in e.get("failed", [])]
+    m = {
         "name": recipe.dataset["name"],
         "recipe": recipe.to_dict(),
         "recipe_source": recipe.source,
         "recipe_fingerprint": recipe.fingerprint(),
+        "build_fingerprint": build_fingerprint(recipe),
         "versions": _versions(),
         "schema_version": SCHEMA_VERSION,
         "channels": recipe.dataset["channels"],
@@ -243,20 +565,24 @@ def _manifest(recipe, out, plans, faults, splits, entries, wall) -> dict:
         "fs": recipe.dataset["fs"],
         "window": recipe.dataset["window"],
         "recordings": recipe.dataset["recordings"],
-        "class_counts": counts,
-        "shards": [{k: e[k] for k in ("file", "split", "rows", "sha256")} for e in entries],
+        "class_counts": planner.class_counts(),
+        "shards": [{k: e[k] for k in ("file", "split", "rows", "sha256")} for e in entries if e["rows"]],
         "generation": {
             "wall_s": wall, "shards_written": len(new), "shards_resumed": len(entries) - len(new),
             "simulated_s": sim_s, "simulated_s_per_wall_s": sim_s / wall if wall > 0 else None,
             "fraction_outside_simulation": (1 - sim_wall / tot_wall) if tot_wall > 0 else None,
         },
     }
-
-
-def _write_json_atomic(path: Path, obj):
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(obj, indent=2, default=str))
-    os.replace(tmp, path)
+    if failed:
+        m["failed"] = failed
+        m["failed_shards"] = [e["file"] for e in entries if not e["rows"]]
+        m["recordings_written"] = sum(e["rows"] for e in entries)
+        for f in failed:  # class counts describe what is in the shards
+            m["class_counts"][f["split"]][f["fault"]] -= 1
+    retried = sorted(i for e in entries for i in e.get("retried", []))
+    if retried:
+        m["retried_with_tighter_tolerance"] = retried
+    return m
 
 
 def summary(manifest: dict) -> str:
@@ -267,21 +593,27 @@ def summary(manifest: dict) -> str:
     rate = g["simulated_s_per_wall_s"]
     lines.append(f"  wall {g['wall_s']:.1f} s, {g['shards_written']} shards written, {g['shards_resumed']} resumed"
                  + (f", {rate:.2f} simulated s per wall s" if rate else ""))
+    failed = manifest.get("failed", [])
+    if failed:
+        lines.append(f"  {len(failed)} recording(s) FAILED to simulate (retried once with a tighter tolerance); "
+                     "listed under 'failed' in manifest.json:")
+        for f in failed[:10]:
+            lines.append(f"    {f['recording_id']} ({f['split']}, {f['fault']}): {f['reason']}")
+        if len(failed) > 10:
+            lines.append(f"    ... and {len(failed) - 10} more")
     return "\n".join(lines)
 
 
 def verify(out) -> list[str]:
     """Problems found when checking the shards against the manifest (empty list = fine)."""
-    out = Path(out)
-    m = json.loads((out / "manifest.json").read_text())
-    problems = []
-    for e in m["shards"]:
-        p = out / e["file"]
-        if not p.exists():
-            problems.append(f"missing {e['file']}")
-        elif _sha256(p) != e["sha256"]:
-            problems.append(f"checksum mismatch {e['file']}")
-    return problems
+    from faultgen.io.dataset import forget_verified, open_dataset
+
+    forget_verified()
+    try:
+        open_dataset(out, verify=True)
+    except FaultgenError as e:
+        return [str(e)]
+    return []
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -6,7 +6,6 @@ workers.  Neither loads the dataset into memory.
 """
 from __future__ import annotations
 
-import json
 import os
 from collections import OrderedDict
 from pathlib import Path
@@ -17,24 +16,24 @@ from faultgen.errors import FaultgenError, ParameterError
 from faultgen.dataset.recipe import SPLITS
 
 
-def shard_paths(root, split: str) -> list[Path]:
+def open_checked(root, verify: bool = True):
+    """The dataset through the one reader (:func:`faultgen.io.dataset.open_dataset`): manifest,
+    completeness and (``verify``) shard sha256 checked before anything is read."""
+    from faultgen.io.dataset import open_dataset
+
+    return open_dataset(root, verify=verify)
+
+
+def shard_paths(root, split: str, verify: bool = True, ds=None) -> list[Path]:
     if split not in SPLITS:
         raise ParameterError("split", split, f"must be one of {SPLITS}")
-    root = Path(root)
-    if not (root / "data").is_dir():
-        raise FaultgenError(f"{root} is not a faultgen dataset (no data/ folder)")
-    paths = sorted((root / "data").glob(f"{split}-*-of-*.parquet"))
-    return paths
+    ds = ds if ds is not None else open_checked(root, verify)
+    return ds.split_files(split, required=False)
 
 
-def _manifest(root):
-    p = Path(root) / "manifest.json"
-    return json.loads(p.read_text()) if p.exists() else {}
-
-
-def _channels(root, channels):
+def _channels(manifest, channels):
     if channels is None:
-        channels = _manifest(root).get("channels") or ["x", "y"]
+        channels = manifest.get("channels") or ["x", "y"]
     if isinstance(channels, str):
         channels = [channels]
     return list(channels)
@@ -74,14 +73,17 @@ class ShardDataset(_Dataset):
 
     CACHE_GROUPS = 32  # decoded row groups kept per process (one recording each by default)
 
-    def __init__(self, root, split="train", window=None, hop=None, channels=None, transform=None):
-        import pyarrow.parquet as pq
+    def __init__(self, root, split="train", window=None, hop=None, channels=None, transform=None,
+                 verify: bool = True):
+        from faultgen.io.dataset import check_rows_against_manifest
+        from faultgen.io.parquet import open_parquet
 
         self.root = Path(root)
         self.split = split
-        self.channels = _channels(root, channels)
+        ds = open_checked(root, verify)
+        self.channels = _channels(ds.manifest, channels)
         self.transform = transform
-        self.paths = shard_paths(root, split)
+        self.paths = shard_paths(root, split, ds=ds)
         if window is not None and (not isinstance(window, int) or window < 1):
             raise ParameterError("window", window, "must be a positive integer number of samples")
         hop = window if hop is None else hop
@@ -93,12 +95,16 @@ class ShardDataset(_Dataset):
         self.recording_ids = []
         self._rg_rows = []
         for s, p in enumerate(self.paths):
-            pf = pq.ParquetFile(p)
+            pf = open_parquet(p)
             missing = [c for c in self.channels if c not in pf.schema_arrow.names]
             if missing:
                 raise ParameterError("channels", missing, f"not in {p.name}; available: "
                                      f"{[c for c in pf.schema_arrow.names if c in ('x', 'y', 'ax', 'ay', 'accel')]}")
-            meta = pf.read(columns=["label", "recording_id", "fs", "duration"]).to_pydict()
+            try:
+                meta = pf.read(columns=["label", "recording_id", "fs", "duration"]).to_pydict()
+            except Exception as e:  # noqa: BLE001 - pyarrow raises several kinds
+                raise FaultgenError(f"cannot read {p} (truncated or corrupt: {e})") from None
+            check_rows_against_manifest(ds, p, meta["fs"])
             rg_sizes = [pf.metadata.row_group(g).num_rows for g in range(pf.num_row_groups)]
             self._rg_rows.append(rg_sizes)
             r = 0
@@ -180,9 +186,10 @@ class ShardIterableDataset(_IterableDataset):
     (or shuffled per epoch with ``shuffle=True, seed``), yielding (tensor, label) windows."""
 
     def __init__(self, root, split="train", window=2048, hop=None, channels=None, transform=None,
-                 shuffle=False, seed=0):
-        self.paths = shard_paths(root, split)
-        self.channels = _channels(root, channels)
+                 shuffle=False, seed=0, verify: bool = True):
+        ds = open_checked(root, verify)
+        self.paths = shard_paths(root, split, ds=ds)
+        self.channels = _channels(ds.manifest, channels)
         self.window, self.hop = window, (hop or window)
         self.transform, self.shuffle, self.seed = transform, shuffle, seed
         self.epoch = 0
@@ -214,9 +221,10 @@ class ShardIterableDataset(_IterableDataset):
                         yield (self.transform(x) if self.transform else x), int(lab)
 
 
-def load_table(root, split=None, columns=None):
-    """The dataset (or one split) as a pandas DataFrame via pyarrow.dataset."""
+def load_table(root, split=None, columns=None, verify: bool = True):
+    """The dataset (or one split) as a pandas DataFrame via pyarrow.dataset (checked first)."""
     import pyarrow.dataset as pads
 
-    paths = [str(p) for s in ([split] if split else SPLITS) for p in shard_paths(root, s)]
+    ds = open_checked(root, verify)
+    paths = [str(p) for s in ([split] if split else SPLITS) for p in shard_paths(root, s, ds=ds)]
     return pads.dataset(paths, format="parquet").to_table(columns=columns).to_pandas()

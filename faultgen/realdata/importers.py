@@ -26,16 +26,14 @@ first, the file name second):
 from __future__ import annotations
 
 import math
-import os
 import re
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from faultgen.physics.bearing import Bearing, get_bearing
 from faultgen.errors import FaultgenError, ParameterError
-from faultgen.io.schema import CHANNELS, CORE_COLUMNS, SCHEMA_VERSION, rows_to_table
+from faultgen.io.schema import SCHEMA_VERSION
 
 G = 9.80665  # standard gravity [m/s^2 per g]
 IN = 0.0254  # inch [m]
@@ -167,14 +165,54 @@ def _bearing_columns(b: Bearing, rpm: float) -> dict:
     }
 
 
-def _positive(field: str, value) -> float:
+#: Plausible ranges of what an importer accepts (a recording outside them is a unit or file error).
+FS_RANGE = (1.0, 1e7)        # sampling rate [Hz]
+RPM_RANGE = (1.0, 1e6)       # shaft speed [rev/min]
+MIN_SAMPLES = 16             # shortest signal accepted [samples]
+
+
+def _in_range(field: str, value, lo: float, hi: float, unit: str, path=None) -> float:
+    name = f"{path}: {field}" if path is not None else field
+    allowed = f"must be a finite number in [{lo:g}, {hi:g}] {unit}"
     try:
         v = float(value)
     except (TypeError, ValueError):
-        raise ParameterError(field, value, "must be a positive number") from None
-    if not (v > 0 and math.isfinite(v)):
-        raise ParameterError(field, value, "must be a positive number")
+        raise ParameterError(name, value, allowed) from None
+    if not (math.isfinite(v) and lo <= v <= hi):
+        raise ParameterError(name, value, allowed)
     return v
+
+
+def _positive(field: str, value, path=None) -> float:
+    lo, hi, unit = (*FS_RANGE, "Hz") if field == "fs" else (*RPM_RANGE, "rev/min")
+    return _in_range(field, value, lo, hi, unit, path)
+
+
+def _signal(path: Path, field: str, value) -> np.ndarray:
+    """A .mat signal array -> 1-D float64; one-line FaultgenError naming file and field for string or
+    cell arrays, 2-D signals (never flattened into an interleaved signal), too few samples or
+    non-finite samples."""
+    a = np.asarray(value) if not isinstance(value, np.ndarray) else value
+    if a.dtype.kind in "USO" or a.dtype.names:
+        what = {"U": "a string", "S": "a string", "O": "a cell/struct array"}.get(a.dtype.kind, "a struct array")
+        raise FaultgenError(f"{path}: field {field} is {what}, expected a numeric signal")
+    if a.dtype.kind not in "iufb":
+        raise FaultgenError(f"{path}: field {field} has dtype {a.dtype}, expected a real numeric signal")
+    shape = a.shape
+    a = np.squeeze(a)
+    if a.ndim != 1:
+        if a.ndim == 0:
+            raise FaultgenError(f"{path}: field {field} holds a single sample; need >= {MIN_SAMPLES} samples")
+        raise FaultgenError(f"{path}: field {field} has shape {shape}, expected a 1-D signal (one channel); "
+                            "split multi-channel arrays before importing")
+    if a.size < MIN_SAMPLES:
+        raise FaultgenError(f"{path}: field {field} has {a.size} sample(s); need >= {MIN_SAMPLES}")
+    x = a.astype(np.float64)
+    bad = ~np.isfinite(x)
+    if bad.any():
+        raise FaultgenError(f"{path}: field {field} has {int(bad.sum())} non-finite sample(s) (NaN/inf), "
+                            f"first at index {int(np.flatnonzero(bad)[0])}")
+    return x
 
 
 def _check_fault(fault) -> str:
@@ -230,7 +268,7 @@ def _cwru_inspect(path: Path, mat: dict) -> dict:
     if rpm_key in mat:
         try:
             r = float(np.asarray(mat[rpm_key], dtype=float).ravel()[0])
-            rpm = r if (math.isfinite(r) and r > 0) else None
+            rpm = r if (math.isfinite(r) and RPM_RANGE[0] <= r <= RPM_RANGE[1]) else None
         except (TypeError, ValueError, IndexError):
             rpm = None
     return {"file_number": number, "var_prefix": prefix,
@@ -272,7 +310,7 @@ def import_cwru(path, channel: str = "DE", fs: float | None = None, rpm: float |
             f"{', '.join(info['channels'])}")
     number, entry = info["file_number"], info["table"]
     if fs is not None:
-        fs = _positive("fs", fs)
+        fs = _positive("fs", fs, path)
     elif entry is not None:
         fs = entry["fs"]
     else:
@@ -280,7 +318,7 @@ def import_cwru(path, channel: str = "DE", fs: float | None = None, rpm: float |
             f"{path}: CWRU file number {number} is not in the CWRU file table, so its sampling "
             "rate is unknown; pass fs (e.g. --fs 12000 or --fs 48000)")
     if rpm is not None:
-        rpm, rpm_source = _positive("rpm", rpm), "argument"
+        rpm, rpm_source = _positive("rpm", rpm, path), "argument"
     elif info["rpm_in_file"] is not None:
         rpm, rpm_source = info["rpm_in_file"], "file"
     elif entry is not None:
@@ -296,9 +334,7 @@ def import_cwru(path, channel: str = "DE", fs: float | None = None, rpm: float |
         bearing = CWRU_CHANNEL_BEARING.get(ch, "6203-2RS" if faulty == "fan_end" else "6205-2RS")
     b = _resolve_bearing(bearing)
 
-    x = np.asarray(mat[info["keys"][ch]], dtype=np.float64).ravel()
-    if x.size == 0:
-        raise FaultgenError(f"{path}: channel {ch} is empty")
+    x = _signal(path, info["keys"][ch], mat[info["keys"][ch]])
     accel = (x * G).astype(np.float32)
     row = {
         "recording_id": f"cwru-{number}-{ch}",
@@ -388,25 +424,21 @@ def import_mfpt(path, fs: float | None = None, rpm: float | None = None,
     gs = _field(s, "gs")
     if gs is None:
         raise FaultgenError(f"{path}: MFPT struct 'bearing' has no field 'gs' (the signal)")
-    try:
-        x = np.asarray(gs, dtype=np.float64).ravel()
-    except (TypeError, ValueError):
-        raise FaultgenError(f"{path}: MFPT field bearing.gs is not numeric") from None
-    if x.size == 0:
-        raise FaultgenError(f"{path}: MFPT field bearing.gs is empty")
+    x = _signal(path, "bearing.gs", gs)
     if fs is not None:
-        fs = _positive("fs", fs)
+        fs = _positive("fs", fs, path)
     else:
         fs = _scalar(_field(s, "sr"))
-        if fs is None or not fs > 0:
+        if fs is None:
             raise FaultgenError(f"{path}: no usable sampling rate bearing.sr; pass fs")
+        fs = _in_range("bearing.sr", fs, *FS_RANGE, "Hz", path)
     if rpm is not None:
-        rpm = _positive("rpm", rpm)
+        rpm = _positive("rpm", rpm, path)
     else:
         rate = _scalar(_field(s, "rate"))
-        if rate is None or not rate > 0:
+        if rate is None:
             raise FaultgenError(f"{path}: no usable shaft rate bearing.rate; pass rpm")
-        rpm = 60.0 * rate
+        rpm = 60.0 * _in_range("bearing.rate", rate, RPM_RANGE[0] / 60, RPM_RANGE[1] / 60, "Hz", path)
     load = _scalar(_field(s, "load"))
     fault = _check_fault(mfpt_fault_from_name(path) if fault is None else fault)
     b = _resolve_bearing(bearing)
@@ -429,74 +461,6 @@ def import_mfpt(path, fs: float | None = None, rpm: float | None = None,
 
 
 # -- Parquet I/O -----------------------------------------------------------------------------------
-def _table(rows: list[dict]):
-    import pyarrow as pa
-
-    groups: dict[tuple, list] = {}
-    for i, r in enumerate(rows):
-        groups.setdefault(tuple(r), []).append(i)
-    tables = [rows_to_table([rows[i] for i in idx]) for idx in groups.values()]
-    if len(tables) == 1:
-        return tables[0]
-    # rows with different extras: union of columns, nulls where a row lacks one; original order
-    t = pa.concat_tables(tables, promote_options="permissive")
-    t = t.take(np.argsort(np.concatenate([np.asarray(v) for v in groups.values()]), kind="stable"))
-    names = t.column_names
-    order = ([c for c in CORE_COLUMNS if c in names]
-             + sorted(c for c in names if c not in CORE_COLUMNS and c not in CHANNELS)
-             + [c for c in CHANNELS if c in names])
-    t = t.select(order)
-    return t.replace_schema_metadata({"faultgen_schema_version": str(SCHEMA_VERSION)})
-
-
-def write_rows(rows, out_path) -> Path:
-    """Write row dicts (e.g. from :func:`import_cwru`) to one Parquet file (zstd), atomically.
-
-    The table is written to a temporary file in the destination folder and moved into place with
-    ``os.replace``, so readers never see a half-written file.  Rows may carry different extra
-    columns; missing ones become nulls.  Returns the path written.
-    """
-    import pyarrow.parquet as pq
-
-    rows = list(rows)
-    if not rows:
-        raise FaultgenError("write_rows: no rows to write")
-    out = Path(out_path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    table = _table(rows)
-    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
-    os.close(fd)
-    try:
-        pq.write_table(table, tmp, compression="zstd")
-        os.replace(tmp, out)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-    return out
-
-
-def read_rows(path, columns=None) -> list[dict]:
-    """Read a Parquet file of rows back into row dicts; channels as float32 numpy arrays."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
-    table = pq.read_table(str(path), columns=columns)
-    n = table.num_rows
-    cols = {}
-    for name in table.column_names:
-        col = table.column(name)
-        if pa.types.is_list(col.type) or pa.types.is_large_list(col.type):
-            arr = col.combine_chunks() if col.num_chunks != 1 else col.chunk(0)
-            if arr.null_count == 0 and len(arr) and arr.values.null_count == 0:
-                offs = arr.offsets.to_numpy()
-                vals = arr.values.to_numpy(zero_copy_only=False).astype(np.float32, copy=False)
-                cols[name] = [vals[offs[i]:offs[i + 1]].copy() for i in range(n)]
-            else:
-                cols[name] = [None if v is None else np.asarray(v, dtype=np.float32)
-                              for v in arr.to_pylist()]
-        else:
-            cols[name] = col.to_pylist()
-    return [{k: v[i] for k, v in cols.items()} for i in range(n)]
+# One writer/reader for every Parquet file faultgen touches: faultgen.io.parquet.  These names stay
+# importable from here for existing callers.
+from faultgen.io.parquet import read_rows, write_rows  # noqa: E402,F401
