@@ -146,7 +146,7 @@ def train(data_dir, model="all", out_dir="runs/default", seed: int = 0, epochs: 
     from faultgen.io.parquet import check_output_dir
 
     ds = open_dataset(data_dir)  # manifest, completeness and shard checksums
-    check_output_dir(out_dir)  # before any work: a read-only / file --out fails in one line
+    check_output_dir(out_dir, create=False)  # before any work: a read-only / file --out fails in one line
     tr_files = ds.split_files("train")
     ch = channel or default_channel(ds.manifest, file_columns(tr_files[0]))
     batches = {"train": read_split(data_dir, "train", ch, ds=ds)}

@@ -35,9 +35,20 @@ def _os_reason(e: OSError) -> str:
     return e.strerror or type(e).__name__
 
 
-def check_output_file(path) -> Path:
+def _probe(folder: Path, target: Path):
+    """Really try to create (and at once remove) a folder in ``folder``: ``os.access`` says yes to
+    root on read-only mounts and /sys.  Leaves nothing behind."""
+    try:
+        d = tempfile.mkdtemp(prefix=".faultgen-probe-", dir=folder)
+        os.rmdir(d)
+    except OSError as e:
+        raise FaultgenError(f"cannot write {target}: folder {folder} is not writable ({_os_reason(e)})") from None
+
+
+def check_output_file(path, create: bool = False) -> Path:
     """FaultgenError (one line) unless ``path`` can be created as a regular file: not a folder, the
-    parent not a file, the parent folder writable.  Creates the missing parent folders."""
+    parent not a file, the nearest existing folder writable.  ``create`` makes the missing parent
+    folders (otherwise nothing is created: a check before any work)."""
     path = Path(path)
     if path.is_dir():
         raise FaultgenError(f"output {path} is a directory; give a file name (e.g. {path}/rows.parquet)")
@@ -46,7 +57,13 @@ def check_output_file(path) -> Path:
         if p.exists():
             if not p.is_dir():
                 raise FaultgenError(f"cannot write {path}: {p} is a file, not a folder")
+            if not os.access(p, os.W_OK | os.X_OK):
+                raise FaultgenError(f"cannot write {path}: folder {p} is read-only")
+            if not create:
+                _probe(p, path)
             break
+    if not create:
+        return path
     try:
         parent.mkdir(parents=True, exist_ok=True)
     except OSError as e:
@@ -56,8 +73,9 @@ def check_output_file(path) -> Path:
     return path
 
 
-def check_output_dir(path) -> Path:
-    """FaultgenError (one line) unless ``path`` is (or can be created as) a writable folder."""
+def check_output_dir(path, create: bool = True) -> Path:
+    """FaultgenError (one line) unless ``path`` is (or can be created as) a writable folder;
+    ``create=False`` only checks."""
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise FaultgenError(f"output folder {path} is a file")
@@ -65,7 +83,12 @@ def check_output_dir(path) -> Path:
         if p.exists():
             if not p.is_dir():
                 raise FaultgenError(f"cannot create {path}: {p} is a file, not a folder")
+            if not path.exists() and not os.access(p, os.W_OK | os.X_OK):
+                raise FaultgenError(f"cannot create {path}: folder {p} is read-only")
             break
+    if not create:
+        _probe(path if path.is_dir() else next(q for q in path.parents if q.exists()), path)
+        return path
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as e:
@@ -78,7 +101,7 @@ def check_output_dir(path) -> Path:
 def atomic_write(path, write, mode: int = 0o666) -> Path:
     """Call ``write(tmp_path)`` then move ``tmp_path`` onto ``path``; the temp file is removed on
     any failure.  The final file gets ``mode & ~umask`` (mkstemp alone would give 0600)."""
-    path = check_output_file(path)
+    path = check_output_file(path, create=True)
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     except OSError as e:
