@@ -67,3 +67,29 @@ def test_bad_class_lists_are_one_line_errors(ds, field):
 def test_overrides_keep_class_weights():
     r = _recipe(classes=["healthy", "outer"], class_weights=[1, 3]).with_overrides(recordings=8)
     assert r.class_counts() == [2, 6]
+
+
+def test_generated_rows_carry_the_class_index_and_the_reader_serves_it(tmp_path):
+    import pyarrow.dataset as pads
+
+    from faultgen.dataset.generate import generate
+    from faultgen.dataset.loader import ShardDataset
+
+    r = Recipe.from_dict({"dataset": {"name": "cls", "recordings": 6, "classes": ["outer", "healthy"],
+                                      "class_weights": [2, 1], "duration": 0.05, "settle_time": 0.02,
+                                      "fs": 10000.0, "window": 256, "shard_size": 3,
+                                      "splits": {"train": 1.0, "validation": 0.0, "test": 0.0}},
+                          "parameters": {"bearing": "paper", "rpm": 1500.0}})
+    m = generate(r, tmp_path / "cls", jobs=1, progress=False)
+    assert m["classes"] == ["outer", "healthy"] and m["fault_kinds"] == ["outer"]
+    assert m["class_counts"]["train"] == {"outer": 4, "healthy": 2}
+    t = pads.dataset(str(tmp_path / "cls" / "data"), format="parquet").to_table(columns=["fault", "label"])
+    for fault, label in zip(t.column("fault").to_pylist(), t.column("label").to_pylist()):
+        assert m["classes"][label] == fault
+    ds = ShardDataset(tmp_path / "cls", "train", window=256)
+    assert ds.classes == ["outer", "healthy"] and sorted(ds.labels.tolist()) == [0] * 4 * 1 + [1] * 2
+    mh = ShardDataset(tmp_path / "cls", "train", window=256, target="multi_hot")
+    x, y = mh[0]
+    assert y.tolist() == ([1.0] if ds.labels[0] == 0 else [0.0])
+    with pytest.raises(ParameterError, match="target"):
+        ShardDataset(tmp_path / "cls", "train", target="both")

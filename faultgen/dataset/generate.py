@@ -52,16 +52,14 @@ class ShardPlan:
         return f"{self.split}-{self.index:05d}-of-{self.count:05d}.parquet"
 
 
-_FAULT_CODES = ("healthy", "outer")
-
-
 class ShardPlanner:
     """The shards of a recipe, made on demand: a 10 M-recording recipe with shard_size 1 costs a few
     int8/int64 arrays (~100 MB), not 10 M ShardPlan objects up front."""
 
     def __init__(self, recipe: Recipe):
         faults, splits = recipe.classes_and_splits()
-        self.faults = np.fromiter((_FAULT_CODES.index(f) for f in faults), dtype=np.int8, count=len(faults))
+        self.classes = recipe.classes  # a recording's fault is stored as its class index
+        self.faults = np.fromiter((self.classes.index(f) for f in faults), dtype=np.int16, count=len(faults))
         split_codes = np.fromiter((SPLITS.index(s) for s in splits), dtype=np.int8, count=len(splits))
         del faults, splits
         self.S = int(recipe.dataset["shard_size"])
@@ -80,7 +78,7 @@ class ShardPlanner:
     def plan(self, split: str, k: int) -> ShardPlan:
         rec = self.idx[split][k * self.S:(k + 1) * self.S]
         return ShardPlan(split, k, self.count[split], tuple(int(i) for i in rec),
-                         tuple(_FAULT_CODES[c] for c in self.faults[rec]), self.offset[split] + k)
+                         tuple(self.classes[c] for c in self.faults[rec]), self.offset[split] + k)
 
     def __iter__(self):
         for sp in SPLITS:
@@ -102,7 +100,7 @@ class ShardPlanner:
         counts = {}
         for sp in SPLITS:
             f = self.faults[self.idx[sp]]
-            counts[sp] = {"healthy": int((f == 0).sum()), "outer": int((f == 1).sum())}
+            counts[sp] = {c: int((f == k).sum()) for k, c in enumerate(self.classes)}
         return counts
 
 
@@ -130,6 +128,10 @@ def simulate_recording(recipe: Recipe, i: int, fault: str, split: str, rtol: flo
             row.pop(c, None)
     row["split"] = split
     row["recording_index"] = i
+    row["label"] = recipe.label_of(fault)  # index into the dataset's classes (manifest)
+    if len(recipe.fault_kinds) > 1:  # multi-label view: one 0/1 column per fault kind of the class list
+        for kind, hot in zip(recipe.fault_kinds, recipe.multi_hot(fault)):
+            row[f"has_{kind}"] = hot
     if fault == "healthy":  # no spall: record the defect parameters as 0, not the unused defaults
         row["defect_width"] = 0.0
         row["defect_depth"] = 0.0
@@ -565,6 +567,8 @@ def _manifest(recipe, planner, entries, wall) -> dict:
         "fs": recipe.dataset["fs"],
         "window": recipe.dataset["window"],
         "recordings": recipe.dataset["recordings"],
+        "classes": recipe.classes,
+        "fault_kinds": recipe.fault_kinds,
         "class_counts": planner.class_counts(),
         "shards": [{k: e[k] for k in ("file", "split", "rows", "sha256")} for e in entries if e["rows"]],
         "generation": {
@@ -589,7 +593,7 @@ def summary(manifest: dict) -> str:
     g = manifest["generation"]
     lines = [f"dataset '{manifest['name']}': {manifest['recordings']} recordings in {len(manifest['shards'])} shards"]
     for s, c in manifest["class_counts"].items():
-        lines.append(f"  {s:10s} healthy {c['healthy']:6d}  outer {c['outer']:6d}")
+        lines.append(f"  {s:10s} " + "  ".join(f"{k} {n:6d}" for k, n in c.items()))
     rate = g["simulated_s_per_wall_s"]
     lines.append(f"  wall {g['wall_s']:.1f} s, {g['shards_written']} shards written, {g['shards_resumed']} resumed"
                  + (f", {rate:.2f} simulated s per wall s" if rate else ""))

@@ -63,24 +63,37 @@ except ImportError:  # pragma: no cover
     _IterableDataset = object
 
 
+def _multi_hot(fault: str, kinds) -> list[float]:
+    """0/1 per fault kind: 'inner+outer' over ['outer', 'inner'] -> [1, 1]; 'healthy' -> all 0."""
+    present = set(fault.split("+")) if fault != "healthy" else set()
+    return [float(k in present) for k in kinds]
+
+
 class ShardDataset(_Dataset):
-    """Map-style dataset: item -> (float32 tensor [channels, length], int label).
+    """Map-style dataset: item -> (float32 tensor [channels, length], target).
 
     root: dataset folder; split: train/validation/test; window/hop: samples (None = whole
     recording; hop defaults to window); channels: names (default: the manifest's);
-    transform: optional callable on the tensor.
+    transform: optional callable on the tensor; target: ``"label"`` (int index into the manifest's
+    ``classes``, see :attr:`classes`) or ``"multi_hot"`` (float32 tensor, one 0/1 entry per fault
+    kind of the manifest's ``fault_kinds``, for combined faults).
     """
 
     CACHE_GROUPS = 32  # decoded row groups kept per process (one recording each by default)
 
     def __init__(self, root, split="train", window=None, hop=None, channels=None, transform=None,
-                 verify: bool = True):
+                 verify: bool = True, target: str = "label"):
         from faultgen.io.dataset import check_rows_against_manifest
         from faultgen.io.parquet import open_parquet
 
         self.root = Path(root)
         self.split = split
         ds = open_checked(root, verify)
+        self.classes = list(ds.manifest.get("classes", ["healthy", "outer"]))
+        self.fault_kinds = list(ds.manifest.get("fault_kinds", [c for c in self.classes if c != "healthy"]))
+        if target not in ("label", "multi_hot"):
+            raise ParameterError("target", target, "must be 'label' or 'multi_hot'")
+        self.target = target
         self.channels = _channels(ds.manifest, channels)
         self.transform = transform
         self.paths = shard_paths(root, split, ds=ds)
@@ -92,6 +105,7 @@ class ShardDataset(_Dataset):
         self.window, self.hop = window, hop
         index = []  # (shard, row group, row in group, start)
         self.labels = []
+        self.multi_hot = []
         self.recording_ids = []
         self._rg_rows = []
         for s, p in enumerate(self.paths):
@@ -120,10 +134,13 @@ class ShardDataset(_Dataset):
                     for st in starts:
                         index.append((s, g, k, st))
                         self.labels.append(int(meta["label"][r]))
+                        if target == "multi_hot":
+                            self.multi_hot.append(_multi_hot(self.classes[int(meta["label"][r])], self.fault_kinds))
                         self.recording_ids.append(meta["recording_id"][r])
                     r += 1
         self._index = np.array(index, dtype=np.int64).reshape(-1, 4)
         self.labels = np.array(self.labels, dtype=np.int64)
+        self.multi_hot = np.array(self.multi_hot, dtype=np.float32).reshape(-1, len(self.fault_kinds))
         self._cache_key = None
         self._cache = None
         self._files = {}
@@ -173,6 +190,8 @@ class ShardDataset(_Dataset):
         t = torch.from_numpy(np.ascontiguousarray(x))
         if self.transform is not None:
             t = self.transform(t)
+        if self.target == "multi_hot":
+            return t, torch.from_numpy(self.multi_hot[i].copy())
         return t, int(self.labels[i])
 
     def __getstate__(self):

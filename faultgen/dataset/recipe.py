@@ -90,16 +90,18 @@ class Recipe:
         return cls.from_dict(d, str(path))
 
     def with_overrides(self, recordings=None, duration=None, seed=None) -> "Recipe":
-        ds = dict(self.dataset)
-        if ds["class_weights"]:
-            ds.pop("healthy_fraction")
+        ds = self.to_dict()["dataset"]
         for k, v in (("recordings", recordings), ("duration", duration), ("seed", seed)):
             if v is not None:
                 ds[k] = v
         return Recipe.from_dict({"dataset": ds, "parameters": self.parameters}, self.source)
 
     def to_dict(self) -> dict:
-        return {"dataset": self.dataset, "parameters": self.parameters}
+        """The validated recipe; ``Recipe.from_dict(r.to_dict())`` gives it back."""
+        ds = dict(self.dataset)
+        if ds["class_weights"]:  # the weights replace healthy_fraction
+            ds.pop("healthy_fraction")
+        return {"dataset": ds, "parameters": self.parameters}
 
     def fingerprint(self) -> str:
         return hashlib.sha256(json.dumps(self.to_dict(), sort_keys=True).encode()).hexdigest()[:16]
