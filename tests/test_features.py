@@ -215,3 +215,48 @@ def test_envelope_baseline_classifier():
         EnvelopeBaseline().fit(X[:3], y[:3], fs=FS, bpfo=BPFO)  # one class only
     with pytest.raises(ParameterError):
         EnvelopeBaseline().scores(X)  # no fs/bpfo
+
+
+# -- every fault family ---------------------------------------------------------------------------
+def _am_impacts(rate, mod, fs=20000, n=40000, seed=1):
+    """Impacts at ``rate`` Hz, amplitude-modulated at ``mod`` Hz, ringing 4 kHz, in white noise."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) / fs
+    times = np.arange(0, n / fs, 1 / rate)
+    x = np.zeros(n)
+    x[(times * fs).astype(int)] = 20 * (1 + 0.8 * np.cos(2 * np.pi * mod * times))
+    ring = np.exp(-900 * t[:200]) * np.sin(2 * np.pi * 4000 * t[:200])
+    return np.convolve(x, ring)[:n] + rng.standard_normal(n)
+
+
+def test_characteristic_features_pick_the_right_family_and_sidebands():
+    from faultgen.analysis.features import characteristic_features
+    from faultgen.physics.bearing import get_bearing
+
+    rpm = 1797.0
+    orders = get_bearing("6205-2RS").frequency_factors()
+    fr = rpm / 60
+    inner = characteristic_features(_am_impacts(orders["bpfi"] * fr, fr), 20000, rpm, orders)
+    ball = characteristic_features(_am_impacts(2 * orders["bsf"] * fr, orders["ftf"] * fr), 20000, rpm, orders)
+    noise = characteristic_features(np.random.default_rng(3).standard_normal(40000), 20000, rpm, orders)
+    # first lines: 3 x BPFO and 2 x BPFI of a 6205 lie within 1 %, so higher harmonics overlap
+    assert inner["inner_h1"][0] > 5 * max(inner["outer_h1"][0], inner["ball_h1"][0])
+    assert inner["inner_mean"][0] > 2 * inner["outer_mean"][0]
+    assert inner["inner_sb"][0] > 3 * noise["inner_sb"][0]
+    assert ball["ball_h1"][0] > 5 * max(ball["outer_h1"][0], ball["inner_h1"][0])
+    assert ball["ball_sb"][0] > 3 * noise["ball_sb"][0]
+    for k in ("outer_mean", "inner_mean", "ball_mean", "cage_mean"):
+        assert 0.5 < noise[k][0] < 4
+
+
+def test_feature_matrix_with_orders_adds_the_families():
+    from faultgen.analysis.features import feature_matrix
+    from faultgen.physics.bearing import get_bearing
+
+    orders = get_bearing("6205-2RS").frequency_factors()
+    w = np.random.default_rng(0).standard_normal((3, 4096))
+    X0, n0 = feature_matrix(w, 12000, 1797.0, orders["bpfo"])
+    X1, n1 = feature_matrix(w, 12000, 1797.0, orders["bpfo"], orders=orders)
+    assert n1[:len(n0)] == n0 and {"log10_inner_sb", "log10_ball_mean", "log10_cage_h1"} <= set(n1)
+    np.testing.assert_array_equal(X1[:, :len(n0)], X0)
+    assert np.isfinite(X1).all()

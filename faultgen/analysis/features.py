@@ -205,12 +205,74 @@ def order_harmonics(windows, fs: float, rpm, bpfo_order, n_harmonics: int = 5, b
     return out
 
 
+#: Characteristic line families: name -> (order key, multiple of that order, sideband order key).
+#: Inner race: BPFI, amplitude-modulated once per shaft turn (the spall turns through the load
+#: zone) -> sidebands at +-1x; ball: 2 x BSF (the spot hits both races once per spin), modulated
+#: at the cage rate as the ball travels through the load zone -> sidebands at +-FTF.
+LINE_FAMILIES = {"outer": ("bpfo", 1.0, None), "inner": ("bpfi", 1.0, "shaft"),
+                 "ball": ("bsf", 2.0, "ftf"), "cage": ("ftf", 1.0, None)}
+
+
+def characteristic_features(windows, fs: float, rpm, orders: dict, n_harmonics: int = 3, band=None,
+                            tol: float = 0.02) -> dict:
+    """Machine-independent envelope features of every fault family (:data:`LINE_FAMILIES`).
+
+    ``orders``: kinematic frequencies as multiples of the shaft frequency, keys ``bpfo``, ``bpfi``,
+    ``bsf``, ``ftf`` (scalars or per-window arrays; a bearing's ``frequency_factors()`` gives them).
+    One squared-envelope spectrum per window; each line ``h * m * f_order`` (h = 1..n_harmonics) is
+    measured as in :func:`order_harmonics` (peak within ± tol, divided by the median level between
+    0.5 x shaft and the highest line + 1 order), and for families with a modulation the mean of the
+    two sidebands ``h m f ± f_mod`` is measured the same way.  Returns [n_windows] arrays
+    ``<family>_h<h>``, ``<family>_mean`` and ``<family>_sb`` (mean sideband ratio over h), plus
+    ``shaft_1x``: all ratios, ~1-3 for a featureless spectrum, so they compare across machines.
+    """
+    w = _as_windows(windows)
+    n = w.shape[0]
+    fr = np.broadcast_to(np.asarray(rpm, dtype=float) / 60.0, (n,))
+    if np.any(~(fr > 0)):
+        raise ParameterError("rpm", rpm, "must be positive")
+    o = {}
+    for k in ("bpfo", "bpfi", "bsf", "ftf"):
+        if k not in orders:
+            raise ParameterError("orders", sorted(orders), "must give bpfo, bpfi, bsf and ftf (shaft orders)")
+        o[k] = np.broadcast_to(np.asarray(orders[k], dtype=float), (n,))
+        if np.any(~(o[k] > 0)):
+            raise ParameterError(f"orders.{k}", orders[k], "must be positive")
+    o["shaft"] = np.ones(n)
+    freqs, spec = envelope_spectrum(w, fs, band=band)
+    top = np.max([m * o[key] for key, m, _ in LINE_FAMILIES.values()], axis=0) * (n_harmonics + 1) * fr
+    ref = (freqs[None, :] >= 0.5 * fr[:, None]) & (freqs[None, :] <= top[:, None])
+    bg = np.nanmedian(np.where(ref, spec, np.nan), axis=1)
+    nyq = fs / 2
+    out = {}
+    for fam, (key, mult, sb) in LINE_FAMILIES.items():
+        f0 = mult * o[key] * fr
+        lines, sides = [], []
+        for h in range(1, n_harmonics + 1):
+            c = h * f0
+            v = np.where(c < nyq, _div(peak_near(freqs, spec, c, tol), bg), np.nan)
+            out[f"{fam}_h{h}"] = v
+            lines.append(v)
+            if sb is not None:
+                fm = o[sb] * fr
+                pair = [np.where((c + d) < nyq, _div(peak_near(freqs, spec, c + d, tol), bg), np.nan)
+                        for d in (-fm, fm)]
+                sides.append(np.nanmean(pair, axis=0))
+        out[f"{fam}_mean"] = np.nanmean(lines, axis=0)
+        if sides:
+            out[f"{fam}_sb"] = np.nanmean(sides, axis=0)
+    out["shaft_1x"] = _div(peak_near(freqs, spec, fr, tol), bg)
+    return out
+
+
 def feature_matrix(windows, fs: float, rpm, bpfo_order, n_harmonics: int = 5, band=None,
-                   include_level: bool = False):
+                   include_level: bool = False, orders: dict | None = None):
     """Feature matrix for scikit-learn baselines: ``(X [n_windows, n_features], names)``.
 
     Scale-invariant by construction: crest/impulse/shape/clearance factors, log10 kurtosis,
-    skewness, and log10 of the :func:`order_harmonics` ratios.  ``include_level=True`` appends
+    skewness, and log10 of the :func:`order_harmonics` ratios; with ``orders`` (shaft orders of
+    bpfo, bpfi, bsf, ftf) also the inner/ball/cage families of :func:`characteristic_features`
+    (NaN lines above Nyquist count as featureless, ratio 1).  ``include_level=True`` appends
     ``log10_rms`` (log10 of the rms in the input unit), which is *not* scale-invariant — the
     simulator's SI accelerations and a real rig's may differ by orders of magnitude.
     """
@@ -229,6 +291,10 @@ def feature_matrix(windows, fs: float, rpm, bpfo_order, n_harmonics: int = 5, ba
         cols[f"log10_bpfo_h{k}"] = np.log10(np.maximum(h[f"bpfo_h{k}"], tiny))
     cols["log10_bpfo_mean"] = np.log10(np.maximum(h["bpfo_mean"], tiny))
     cols["log10_shaft_1x"] = np.log10(np.maximum(h["shaft_1x"], tiny))
+    if orders is not None:  # every fault family (multi-class): log10 of the characteristic ratios
+        for k, v in characteristic_features(windows, fs, rpm, orders, band=band).items():
+            if not k.startswith("outer_") and k != "shaft_1x":  # BPFO lines are above already
+                cols[f"log10_{k}"] = np.log10(np.maximum(np.nan_to_num(v, nan=1.0), tiny))
     if include_level:
         cols["log10_rms"] = np.log10(np.maximum(t["rms"], tiny))
     names = list(cols)
