@@ -32,7 +32,7 @@ def _default_bearing_stiffness(rig_kw):
 
     sysa = build_system(Scenario(**rig_kw, duration=0.01, settle_time=0.0))
     kb = bearing_stiffness_matrix(sysa, sysa.u0)
-    iy = int(sysa.bdof[1, 1])
+    iy = int(sysa.bearings[1]["iy"])
     return float(kb[iy, iy])
 
 

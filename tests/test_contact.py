@@ -56,17 +56,14 @@ def test_clearance_shifts_deflection_and_softens_bearing():
 
 def test_load_zone_switch_no_force_inside_clearance():
     from faultgen import core
-    from faultgen.physics.simulate import bearing_row
+    from faultgen.physics.simulate import single_bearing_system
 
     b = get_bearing("paper")
-    bp = bearing_row(b, 0.0, 0.0, 0.0)[None, :]
-    z = b.n_balls
-    boff = (2 * math.pi * np.arange(z) / z)[None, :]
-    args = (bp, np.array([[0, 1, -1, -1]]), boff, np.cos(boff), np.sin(boff), np.array([z]))
+    system = single_bearing_system(b)
     y = np.array([0.9 * b.clearance, 0.0, 0.0, 0.0])
-    assert core.bearing_force(0, 0.0, 0.0, 1.0, y, 2, *args) == (0.0, 0.0)
+    assert core.bearing_force(0, 0.0, 0.0, 1.0, y, system) == (0.0, 0.0)
     x = 1.5 * b.clearance  # balls at 0 and +-40 deg now loaded (1.5 cos 40 = 1.15 > 1)
-    fx, fy = core.bearing_force(0, 0.0, 0.0, 1.0, np.array([x, 0.0, 0.0, 0.0]), 2, *args)
+    fx, fy = core.bearing_force(0, 0.0, 0.0, 1.0, np.array([x, 0.0, 0.0, 0.0]), system)
     assert fx == pytest.approx(_expected_fx(b, x), rel=1e-12)
     assert abs(fy) < 1e-9 * abs(fx)
 
@@ -82,21 +79,21 @@ def _expected_fx(b, x, extra=None):
 
 def test_defect_adds_deflection_eq10():
     from faultgen import core
-    from faultgen.physics.simulate import bearing_row
+    from faultgen.physics.simulate import outer_defect_record, single_bearing_system
 
     b = get_bearing("paper")
     W, H = 1.0e-3, 0.2e-3
     r = b.ball_diameter / 2
     # ball at the defect centre (theta = 0): C_d = min(H, r - sqrt(r^2 - (W/2)^2))
-    bp = bearing_row(b, 0.0, 0.0, 0.0, defect=(0.0, W, H, "rectangular"))[None, :]
+    de = outer_defect_record(b, 0.0, W, H, "rectangular")
     cd = r - math.sqrt(r * r - (W / 2) ** 2)
-    assert bp[0, core.BP_CD] == pytest.approx(cd)
+    assert de["kind"] == core.DEFECT_OUTER
+    assert de["cd"] == pytest.approx(cd)
     assert cd < H  # the ball cannot reach the bottom of a 1 mm x 0.2 mm spall
     z = b.n_balls
-    boff = (2 * math.pi * np.arange(z) / z)[None, :]
-    args = (bp, np.array([[0, 1, -1, -1]]), boff, np.cos(boff), np.sin(boff), np.array([z]))
+    system = single_bearing_system(b, defects=[de])
     x = b.clearance + 2 * cd
-    fx, _ = core.bearing_force(0, 0.0, 0.0, 1.0, np.array([x, 0, 0, 0.0]), 2, *args)
+    fx, _ = core.bearing_force(0, 0.0, 0.0, 1.0, np.array([x, 0, 0, 0.0]), system)
     extra = np.zeros(z)
     extra[0] = cd  # only ball 0 sits over the spall
     assert fx == pytest.approx(_expected_fx(b, x, extra), rel=1e-12)

@@ -8,17 +8,35 @@ The linear part of eq. 1 is pre-multiplied by M^-1 by the caller:
 
 with ``A = -M^-1 K``, ``B = -M^-1 (C + Omega G)``; imbalance is the ``a_cos``/``a_sin`` term.
 Angles advance with the rotation time phi(t) (shaft-speed fluctuation, :func:`rotation_time`).
-The core takes ``ABT = [A B]^T`` (2n x n) and ``MinvT = (M^-1)^T``, C-contiguous.
 
-Bearing contact (eqs. 4–10).  Per bearing ``b`` the row ``bp[b]`` holds (index names BP_*):
-Hertz constant k_b [N/m^1.5], radial clearance C_r [m], cage speed omega_c [rad/s], cage angle at
-t=0 theta_0 [rad], Hunt–Crossley lubricant damping factor lambda [s/m], defect flag, defect start
-angle phi_d [rad], defect angular span dphi [rad], extra deflection C_d [m] (rectangular profile),
-profile (0 = rectangular as in eqs. 9–10, 1 = geometric ball-over-edge), spall width W [m], ball
-radius r [m], spall depth H [m].  ``bdof[b] = (ix, iy, hx, hy)`` are the DOF indices of the inner
-ring (shaft station) and of the housing (-1 = rigid ground).  ``boff[b, j]`` is the angular
-offset of ball j (2 pi (j-1)/Z plus any jitter), eq. 5;
-``bco``/``bso`` its cosine and sine (precomputed: no trigonometry per ball).
+The system
+----------
+Every kernel takes one :class:`System` (a ``typing.NamedTuple`` that numba compiles as a
+struct; build it with :func:`make_system`, which fixes dtypes and memory layout so that the
+kernels compile once):
+
+* ``n``: number of displacement DOFs; ``ABT = [A B]^T`` (2n x n) and ``MinvT = (M^-1)^T`` (n x n),
+  C-contiguous; ``a_static``, ``a_cos``, ``a_sin`` (n); ``omega`` = Omega [rad/s];
+  ``fm = (a, w_m, psi)`` the speed fluctuation of :func:`rotation_time`.
+* ``bearings``: record array of :data:`BEARING_DTYPE`, one record per bearing (fields below).
+* ``boff[b, j]``: angular offset of ball j of bearing b (2 pi j/Z plus any jitter), eq. 5;
+  ``bco``/``bso`` its cosine and sine (precomputed: no trigonometry per ball).
+* ``defects``: record array of :data:`DEFECT_DTYPE`, the defect table; bearing b owns the rows
+  ``bearings[b].defect_start <= i < bearings[b].defect_stop``.  A bearing may carry several
+  defects at once (combined faults); each row has an integer ``kind`` (``DEFECT_*``) on which the
+  contact kernel dispatches, so a new kind is a new constant and a new branch.
+
+Bearing record (:data:`BEARING_DTYPE`): ``kb`` Hertz constant k_b [N/m^1.5], ``cr`` radial
+clearance C_r [m], ``omega_c`` cage speed [rad/s], ``theta0`` cage angle at phi = 0 [rad], ``lam``
+Hunt–Crossley lubricant damping factor lambda [s/m], ``ball_radius`` r [m]; ``ix``, ``iy``,
+``hx``, ``hy``: DOF indices of the inner ring (shaft station) and of the housing (-1 = rigid
+ground); ``nballs`` Z; ``defect_start``/``defect_stop`` the slice of the defect table.
+
+Defect record (:data:`DEFECT_DTYPE`): ``kind`` (DEFECT_NONE rows are ignored), ``profile``
+(PROFILE_RECTANGULAR = eqs. 9–10, PROFILE_GEOMETRIC = ball over the edges), ``angle0`` the
+spall's start angle at phi = 0 [rad] in the frame that carries it, ``speed`` that frame's angular
+speed [rad/s] (outer ring: 0), ``span`` its angular extent [rad], ``cd`` the extra deflection
+C_d of the rectangular profile [m], ``width`` W and ``depth`` H [m].
 
 Deflection of ball j (eq. 10), with r the inner ring displacement relative to the housing:
     delta_j = r_x cos(theta_j) + r_y sin(theta_j) - C_r - beta_j C_d
@@ -27,13 +45,28 @@ Force (eqs. 6–8 with lubricant damping):
     F = -sum_j Q_j (cos theta_j, sin theta_j) on the shaft, +F on the housing.
 """
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-BP_KB, BP_CR, BP_OMEGA_C, BP_THETA0, BP_LAM, BP_HAS_DEFECT, BP_PHI_D, BP_DPHI, BP_CD = range(9)
-BP_PROFILE, BP_WIDTH, BP_RADIUS, BP_DEPTH = 9, 10, 11, 12
-N_BP = 13
+#: Defect kinds (the ``kind`` field of a defect record).
+DEFECT_NONE, DEFECT_OUTER, DEFECT_INNER, DEFECT_BALL = 0, 1, 2, 3
+#: Spall profiles (the ``profile`` field).
+PROFILE_RECTANGULAR, PROFILE_GEOMETRIC = 0, 1
+
+BEARING_DTYPE = np.dtype([
+    ("kb", np.float64), ("cr", np.float64), ("omega_c", np.float64), ("theta0", np.float64),
+    ("lam", np.float64), ("ball_radius", np.float64),
+    ("ix", np.int64), ("iy", np.int64), ("hx", np.int64), ("hy", np.int64), ("nballs", np.int64),
+    ("defect_start", np.int64), ("defect_stop", np.int64),
+], align=True)
+
+DEFECT_DTYPE = np.dtype([
+    ("kind", np.int64), ("profile", np.int64),
+    ("angle0", np.float64), ("speed", np.float64), ("span", np.float64), ("cd", np.float64),
+    ("width", np.float64), ("depth", np.float64),
+], align=True)
 
 TWO_PI = 2.0 * math.pi
 
@@ -45,21 +78,77 @@ STATUS_MESSAGES = {
 }
 
 
-@njit(cache=True, inline='always')
-def bearing_force(b, t, t_flag, sf, y, n, bp, bdof, boff, bco, bso, nballs):
-    """Contact force (F_x, F_y) [N] on the inner ring of bearing ``b`` (eqs. 4–10).
+class System(NamedTuple):
+    """Everything the kernels need about one rotor–bearing system (see the module docstring)."""
 
-    ``y = [u, v]`` is the state with ``n`` displacement DOFs.  ``t``/``t_flag`` are rotation
+    n: int
+    ABT: np.ndarray
+    MinvT: np.ndarray
+    a_static: np.ndarray
+    a_cos: np.ndarray
+    a_sin: np.ndarray
+    omega: float
+    fm: np.ndarray
+    bearings: np.ndarray
+    boff: np.ndarray
+    bco: np.ndarray
+    bso: np.ndarray
+    defects: np.ndarray
+
+
+def _f64(a, ndim):
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    if a.ndim != ndim:
+        raise ValueError(f"expected a {ndim}-d array, got shape {a.shape}")
+    return a
+
+
+def make_system(n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, defects=None) -> System:
+    """A :class:`System` with the dtypes and layouts the compiled kernels expect.
+
+    ``bearings``/``defects`` are record arrays of :data:`BEARING_DTYPE`/:data:`DEFECT_DTYPE`
+    (``defects=None``: no defects); ``bco``/``bso`` are computed from ``boff``.
+    """
+    n = int(n)
+    boff = _f64(boff, 2)
+    bearings = np.ascontiguousarray(bearings, dtype=BEARING_DTYPE)
+    defects = np.zeros(0, dtype=DEFECT_DTYPE) if defects is None else np.ascontiguousarray(defects, dtype=DEFECT_DTYPE)
+    if bearings.ndim != 1 or boff.shape[0] != bearings.shape[0]:
+        raise ValueError("bearings must be 1-d with one boff row per bearing")
+    if np.any(bearings["nballs"] > boff.shape[1]):
+        raise ValueError("boff has fewer columns than a bearing has balls")
+    if np.any(bearings["defect_start"] < 0) or np.any(bearings["defect_stop"] > defects.shape[0]) \
+            or np.any(bearings["defect_stop"] < bearings["defect_start"]):
+        raise ValueError("bearing defect slices must lie within the defect table")
+    return System(n, _f64(ABT, 2), _f64(MinvT, 2), _f64(a_static, 1), _f64(a_cos, 1), _f64(a_sin, 1),
+                  float(omega), _f64(fm, 1), bearings, boff, np.cos(boff), np.sin(boff), defects)
+
+
+@njit(cache=True, inline='always')
+def bearing_force(b, t, t_flag, sf, y, sy):
+    """Contact force (F_x, F_y) [N] on the inner ring of bearing ``b`` of system ``sy`` (eqs. 4–10).
+
+    ``y = [u, v]`` is the state with ``sy.n`` displacement DOFs.  ``t``/``t_flag`` are rotation
     times (phi(t), see :func:`rotation_time`) and ``sf`` = dphi/dt the instantaneous speed factor.
 
     ``t_flag`` is the time at which the rectangular defect switch beta_j (eq. 9) is evaluated;
     the adaptive integrator holds it at the step midpoint so that a step never sees the switch
     change (steps are clipped at defect entry/exit times).
     """
-    ix = bdof[b, 0]
-    iy = bdof[b, 1]
-    hx = bdof[b, 2]
-    hy = bdof[b, 3]
+    return _bearing_force(b, t, t_flag, sf, y, sy.n, sy.bearings, sy.boff, sy.bco, sy.bso, sy.defects)
+
+
+@njit(cache=True, inline='always')
+def _bearing_force(b, t, t_flag, sf, y, n, bearings, boff, bco, bso, defects):
+    """:func:`bearing_force` on the contact members of the :class:`System`, fetched by the caller.
+
+    The caller fetches them outside its loops: see :func:`_rhs`.
+    """
+    br = bearings[b]
+    ix = br.ix
+    iy = br.iy
+    hx = br.hx
+    hy = br.hy
     rx = y[ix]
     ry = y[iy]
     rvx = y[n + ix]
@@ -70,38 +159,43 @@ def bearing_force(b, t, t_flag, sf, y, n, bp, bdof, boff, bco, bso, nballs):
     if hy >= 0:
         ry -= y[hy]
         rvy -= y[n + hy]
-    kb = bp[b, BP_KB]
-    cr = bp[b, BP_CR]
-    wc = bp[b, BP_OMEGA_C]
-    lam = bp[b, BP_LAM]
-    theta_c = bp[b, BP_THETA0] + wc * t
+    kb = br.kb
+    cr = br.cr
+    wc = br.omega_c
+    lam = br.lam
+    theta0 = br.theta0
+    theta_c = theta0 + wc * t
     cc = math.cos(theta_c)
     sc = math.sin(theta_c)
-    has_defect = bp[b, BP_HAS_DEFECT] > 0.5
-    geometric = bp[b, BP_PROFILE] > 0.5
-    theta_f = bp[b, BP_THETA0] + wc * (t if geometric else t_flag)
+    d_start = br.defect_start
+    d_stop = br.defect_stop
     fx = 0.0
     fy = 0.0
-    for j in range(nballs[b]):
+    for j in range(br.nballs):
         off = boff[b, j]
         co = bco[b, j]
         so = bso[b, j]
         cj = cc * co - sc * so
         sj = sc * co + cc * so
         d = rx * cj + ry * sj - cr
-        if has_defect:
-            ph = theta_f + off - bp[b, BP_PHI_D]
-            ph -= TWO_PI * math.floor(ph / TWO_PI)
-            if ph < bp[b, BP_DPHI]:
-                if geometric:
-                    # ball of radius r resting on the nearer spall edge, capped by the depth H
-                    r = bp[b, BP_RADIUS]
-                    s = ph / bp[b, BP_DPHI] * bp[b, BP_WIDTH]
-                    s = min(s, bp[b, BP_WIDTH] - s)
-                    drop = r - math.sqrt(max(r * r - s * s, 0.0))
-                    d -= min(drop, bp[b, BP_DEPTH])
-                else:
-                    d -= bp[b, BP_CD]
+        for di in range(d_start, d_stop):
+            de = defects[di]
+            if de.kind == DEFECT_OUTER:
+                geometric = de.profile == PROFILE_GEOMETRIC
+                tf = t if geometric else t_flag
+                # angle of ball j past the spall's leading edge (outer ring fixed: speed 0)
+                ph = theta0 + wc * tf + off - (de.angle0 + de.speed * tf)
+                ph -= TWO_PI * math.floor(ph / TWO_PI)
+                if ph < de.span:
+                    if geometric:
+                        # ball of radius r resting on the nearer spall edge, capped by the depth H
+                        r = br.ball_radius
+                        s = ph / de.span * de.width
+                        s = min(s, de.width - s)
+                        drop = r - math.sqrt(max(r * r - s * s, 0.0))
+                        d -= min(drop, de.depth)
+                    else:
+                        d -= de.cd
         if d > 0.0:
             dd = rvx * cj + rvy * sj + wc * sf * (-rx * sj + ry * cj)
             q = kb * d * math.sqrt(d) * (1.0 + lam * dd)
@@ -123,8 +217,21 @@ def rotation_time(t, fm):
 
 
 @njit(cache=True, inline='always')
-def rhs(t, t_flag, y, dy, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bp, bdof, boff, bco, bso, nballs):
-    """Right-hand side dy/dt of eq. 1 with the bearing forces; writes into ``dy``."""
+def rhs(t, t_flag, y, dy, sy):
+    """Right-hand side dy/dt of eq. 1 with the bearing forces of system ``sy``; writes into ``dy``."""
+    n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, bco, bso, defects = sy
+    _rhs(t, t_flag, y, dy, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, bco, bso, defects)
+
+
+@njit(cache=True, inline='always')
+def _rhs(t, t_flag, y, dy, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, bco, bso, defects):
+    """:func:`rhs` on the members of the :class:`System` (same order), unpacked by the caller.
+
+    The integrators unpack their system once, before the step loop, and call this through a
+    local closure: fetching the member arrays from the struct in every right-hand side costs a
+    reference-count increment and decrement per array that numba does not prune inside loops
+    (measured: +10–20 % time per simulated second).
+    """
     if fm[0] == 0.0:  # steady speed: the common case, no extra work
         ph = t
         sf = 1.0
@@ -146,12 +253,13 @@ def rhs(t, t_flag, y, dy, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bp, 
         yk = y[k]
         for i in range(n):
             dy[n + i] += ABT[k, i] * yk
-    for b in range(bp.shape[0]):
-        fx, fy = bearing_force(b, ph, ph_flag, sf, y, n, bp, bdof, boff, bco, bso, nballs)
-        ix = bdof[b, 0]
-        iy = bdof[b, 1]
-        hx = bdof[b, 2]
-        hy = bdof[b, 3]
+    for b in range(bearings.shape[0]):
+        fx, fy = _bearing_force(b, ph, ph_flag, sf, y, n, bearings, boff, bco, bso, defects)
+        br = bearings[b]
+        ix = br.ix
+        iy = br.iy
+        hx = br.hx
+        hy = br.hy
         for i in range(n):
             dy[n + i] += MinvT[ix, i] * fx + MinvT[iy, i] * fy
         if hx >= 0:
@@ -164,8 +272,13 @@ def rhs(t, t_flag, y, dy, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bp, 
 
 @njit(cache=True)
 def _emit(t0, h, y0, f0, y1, f1, t_flag, k, t_out0, dt_out, n_out, out_dofs, disp, acc, ytmp, ftmp,
-          n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bp, bdof, boff, bco, bso, nballs):
+          sy):
     """Write every output sample in (t0, t0+h] by cubic Hermite interpolation; returns next k."""
+    n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, bco, bso, defects = sy
+
+    def f(tt, tt_flag, yy, out):  # the right-hand side on the unpacked system (see _rhs)
+        _rhs(tt, tt_flag, yy, out, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, bco, bso, defects)
+
     m = y0.shape[0]
     t1 = t0 + h
     while k < n_out:
@@ -179,7 +292,7 @@ def _emit(t0, h, y0, f0, y1, f1, t_flag, k, t_out0, dt_out, n_out, out_dofs, dis
             dyv = y1[i] - y0[i]
             ytmp[i] = ((1.0 - th) * y0[i] + th * y1[i]
                        + th * (th - 1.0) * ((1.0 - 2.0 * th) * dyv + (th - 1.0) * h * f0[i] + th * h * f1[i]))
-        rhs(tk, t_flag, ytmp, ftmp, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bp, bdof, boff, bco, bso, nballs)
+        f(tk, t_flag, ytmp, ftmp)
         for c in range(out_dofs.shape[0]):
             disp[c, k] = ytmp[out_dofs[c]]
             acc[c, k] = ftmp[n + out_dofs[c]]
@@ -197,13 +310,18 @@ def _diverged(y, n, limit):
 
 @njit(cache=True)
 def integrate_rk4(y0, t0, h, n_steps, t_out0, dt_out, n_out, out_dofs, div_limit,
-                  n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bp, bdof, boff, bco, bso, nballs):
+                  sy):
     """Classical fixed-step RK4 (the paper's scheme at dt = 1 us).
 
     Returns (disp[n_ch, n_out], acc[n_ch, n_out], status, steps). Output samples at
     t_out0 + k dt_out are cubic-Hermite interpolated between steps; acceleration is the
     right-hand side evaluated there.  The defect switch is evaluated at each stage time.
     """
+    n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, bco, bso, defects = sy
+
+    def f(tt, tt_flag, yy, out):  # the right-hand side on the unpacked system (see _rhs)
+        _rhs(tt, tt_flag, yy, out, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, bco, bso, defects)
+
     m = 2 * n
     y = y0.copy()
     k1 = np.empty(m)
@@ -219,7 +337,7 @@ def integrate_rk4(y0, t0, h, n_steps, t_out0, dt_out, n_out, out_dofs, div_limit
     disp = np.zeros((nch, n_out))
     acc = np.zeros((nch, n_out))
     t = t0
-    rhs(t, t, y, k1, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bp, bdof, boff, bco, bso, nballs)
+    f(t, t, y, k1)
     k = 0
     # sample at t0 itself
     if n_out > 0 and abs(t_out0 - t0) <= 1e-15:
@@ -231,21 +349,21 @@ def integrate_rk4(y0, t0, h, n_steps, t_out0, dt_out, n_out, out_dofs, div_limit
         th = t + 0.5 * h
         for i in range(m):
             yt[i] = y[i] + 0.5 * h * k1[i]
-        rhs(th, th, yt, k2, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bp, bdof, boff, bco, bso, nballs)
+        f(th, th, yt, k2)
         for i in range(m):
             yt[i] = y[i] + 0.5 * h * k2[i]
-        rhs(th, th, yt, k3, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bp, bdof, boff, bco, bso, nballs)
+        f(th, th, yt, k3)
         for i in range(m):
             yt[i] = y[i] + h * k3[i]
-        rhs(t + h, t + h, yt, k4, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bp, bdof, boff, bco, bso, nballs)
+        f(t + h, t + h, yt, k4)
         for i in range(m):
             y_new[i] = y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         t_new = t0 + (step + 1) * h
         if _diverged(y_new, n, div_limit):
             return disp, acc, 1, step + 1
-        rhs(t_new, t_new, y_new, f_new, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bp, bdof, boff, bco, bso, nballs)
+        f(t_new, t_new, y_new, f_new)
         k = _emit(t, h, y, k1, y_new, f_new, t + 0.5 * h, k, t_out0, dt_out, n_out, out_dofs, disp, acc,
-                  ytmp, ftmp, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bp, bdof, boff, bco, bso, nballs)
+                  ytmp, ftmp, sy)
         for i in range(m):
             y[i] = y_new[i]
             k1[i] = f_new[i]
@@ -269,7 +387,7 @@ _E1, _E3, _E4, _E5, _E6, _E7 = (71.0 / 57600.0, -71.0 / 16695.0, 71.0 / 1920.0,
 @njit(cache=True)
 def integrate_dopri(y0, t0, t_end, t_out0, dt_out, n_out, out_dofs, rtol, atol, h_init, h_max, h_min,
                     events, max_steps, div_limit,
-                    n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bp, bdof, boff, bco, bso, nballs):
+                    sy):
     """Adaptive Dormand–Prince 5(4) with error control, FSAL, and steps clipped at ``events``.
 
     ``events`` (sorted) are the times at which the right-hand side is discontinuous (a ball
@@ -277,6 +395,11 @@ def integrate_dopri(y0, t0, t_end, t_out0, dt_out, n_out, out_dofs, rtol, atol, 
     switch is frozen at the step midpoint.  Error norm: RMS of e_i / (atol_i + rtol |y_i|).
     Returns (disp, acc, status, accepted_steps, rejected_steps).
     """
+    n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, bco, bso, defects = sy
+
+    def f(tt, tt_flag, yy, out):  # the right-hand side on the unpacked system (see _rhs)
+        _rhs(tt, tt_flag, yy, out, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, bco, bso, defects)
+
     m = 2 * n
     y = y0.copy()
     k1 = np.empty(m)
@@ -300,7 +423,7 @@ def integrate_dopri(y0, t0, t_end, t_out0, dt_out, n_out, out_dofs, rtol, atol, 
         ev += 1
     h = min(h_init, h_max)
     seg_end = events[ev] if ev < n_ev else t_end + 1.0
-    rhs(t, t + 0.5 * min(h, seg_end - t), y, k1, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bp, bdof, boff, bco, bso, nballs)
+    f(t, t + 0.5 * min(h, seg_end - t), y, k1)
     k = 0
     if n_out > 0 and abs(t_out0 - t0) <= 1e-15:
         for c in range(nch):
@@ -326,22 +449,22 @@ def integrate_dopri(y0, t0, t_end, t_out0, dt_out, n_out, out_dofs, rtol, atol, 
         tf = t + 0.5 * h
         for i in range(m):
             yt[i] = y[i] + h * _A21 * k1[i]
-        rhs(t + _C2 * h, tf, yt, k2, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bp, bdof, boff, bco, bso, nballs)
+        f(t + _C2 * h, tf, yt, k2)
         for i in range(m):
             yt[i] = y[i] + h * (_A31 * k1[i] + _A32 * k2[i])
-        rhs(t + _C3 * h, tf, yt, k3, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bp, bdof, boff, bco, bso, nballs)
+        f(t + _C3 * h, tf, yt, k3)
         for i in range(m):
             yt[i] = y[i] + h * (_A41 * k1[i] + _A42 * k2[i] + _A43 * k3[i])
-        rhs(t + _C4 * h, tf, yt, k4, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bp, bdof, boff, bco, bso, nballs)
+        f(t + _C4 * h, tf, yt, k4)
         for i in range(m):
             yt[i] = y[i] + h * (_A51 * k1[i] + _A52 * k2[i] + _A53 * k3[i] + _A54 * k4[i])
-        rhs(t + _C5 * h, tf, yt, k5, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bp, bdof, boff, bco, bso, nballs)
+        f(t + _C5 * h, tf, yt, k5)
         for i in range(m):
             yt[i] = y[i] + h * (_A61 * k1[i] + _A62 * k2[i] + _A63 * k3[i] + _A64 * k4[i] + _A65 * k5[i])
-        rhs(t + h, tf, yt, k6, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bp, bdof, boff, bco, bso, nballs)
+        f(t + h, tf, yt, k6)
         for i in range(m):
             y_new[i] = y[i] + h * (_B1 * k1[i] + _B3 * k3[i] + _B4 * k4[i] + _B5 * k5[i] + _B6 * k6[i])
-        rhs(t + h, tf, y_new, k7, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bp, bdof, boff, bco, bso, nballs)
+        f(t + h, tf, y_new, k7)
         err = 0.0
         for i in range(m):
             e = h * (_E1 * k1[i] + _E3 * k3[i] + _E4 * k4[i] + _E5 * k5[i] + _E6 * k6[i] + _E7 * k7[i])
@@ -356,7 +479,7 @@ def integrate_dopri(y0, t0, t_end, t_out0, dt_out, n_out, out_dofs, rtol, atol, 
             if _diverged(y_new, n, div_limit):
                 return disp, acc, 1, accepted, rejected
             k = _emit(t, t_new - t, y, k1, y_new, k7, tf, k, t_out0, dt_out, n_out, out_dofs, disp, acc,
-                      ytmp, ftmp, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bp, bdof, boff, bco, bso, nballs)
+                      ytmp, ftmp, sy)
             accepted += 1
             h_used = t_new - t
             t = t_new
@@ -370,8 +493,7 @@ def integrate_dopri(y0, t0, t_end, t_out0, dt_out, n_out, out_dofs, rtol, atol, 
                     ev += 1
                 seg_end = events[ev] if ev < n_ev else t_end + 1.0
                 h = min(max(h_try, h_next), h_max)
-                rhs(t, t + 0.5 * min(h, seg_end - t), y, k1, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm,
-                    bp, bdof, boff, bco, bso, nballs)
+                f(t, t + 0.5 * min(h, seg_end - t), y, k1)
             else:
                 h = min(h_next, h_max)
                 for i in range(m):

@@ -1,7 +1,7 @@
 """A second, independent implementation of the same equations in plain numpy, for
 ``scipy.integrate.solve_ivp``: the yardstick for the numba core in tests and benchmarks.
 
-It reads the physical matrices (M, K, C, G) and the bearing rows, not the core's pre-multiplied
+It reads the physical matrices (M, K, C, G) and the bearing and defect records, not the core's pre-multiplied
 arrays, and evaluates eqs. 4–10 vectorized over the balls.  Integration is piecewise between
 the defect entry/exit times so that no solver step straddles a discontinuity.
 """
@@ -32,9 +32,13 @@ class NumpyModel:
         self.f_sin = sysa.M @ sysa.a_sin
         self.omega = sysa.omega
         self.bearings = []
-        for b in range(sysa.bp.shape[0]):
-            z = int(sysa.nballs[b])
-            self.bearings.append((sysa.bp[b].copy(), sysa.bdof[b].copy(), sysa.boff[b, :z].copy()))
+        for b, br in enumerate(sysa.bearings):
+            z = int(br["nballs"])
+            dof = (int(br["ix"]), int(br["iy"]), int(br["hx"]), int(br["hy"]))
+            defects = [{name: de[name].item() for name in de.dtype.names}
+                       for de in sysa.defects[br["defect_start"]:br["defect_stop"]]]
+            row = {name: br[name].item() for name in br.dtype.names}
+            self.bearings.append((row, dof, sysa.boff[b, :z].copy(), defects))
         self.fm = sysa.fm
         self.t_flag = None  # when set, the rectangular defect switch is evaluated at this time
 
@@ -49,31 +53,34 @@ class NumpyModel:
         t_real = t
         t, sf = self.phase(t_real)
         f = np.zeros(self.n)
-        for row, dof, off in self.bearings:
+        for row, dof, off, defects in self.bearings:
             ix, iy, hx, hy = dof
             rx, ry, vx, vy = u[ix], u[iy], v[ix], v[iy]
             if hx >= 0:
                 rx, vx = rx - u[hx], vx - v[hx]
             if hy >= 0:
                 ry, vy = ry - u[hy], vy - v[hy]
-            wc = row[core.BP_OMEGA_C]
-            theta = row[core.BP_THETA0] + wc * t + off                        # eq. 5
+            wc = row["omega_c"]
+            theta = row["theta0"] + wc * t + off                               # eq. 5
             c, s = np.cos(theta), np.sin(theta)
-            delta = rx * c + ry * s - row[core.BP_CR]                          # eq. 4
-            if row[core.BP_HAS_DEFECT] > 0.5:
-                tf = t if (self.t_flag is None or row[core.BP_PROFILE] > 0.5) else self.phase(self.t_flag)[0]
-                ph = np.mod(row[core.BP_THETA0] + wc * tf + off - row[core.BP_PHI_D], 2 * math.pi)
-                inside = ph < row[core.BP_DPHI]                                # eq. 9
-                if row[core.BP_PROFILE] > 0.5:
-                    r, w = row[core.BP_RADIUS], row[core.BP_WIDTH]
-                    sx = np.minimum(ph / row[core.BP_DPHI] * w, w - ph / row[core.BP_DPHI] * w)
-                    drop = np.minimum(r - np.sqrt(np.maximum(r * r - sx * sx, 0)), row[core.BP_DEPTH])
+            delta = rx * c + ry * s - row["cr"]                                # eq. 4
+            for de in defects:
+                if de["kind"] != core.DEFECT_OUTER:
+                    raise SimulationError(f"reference model: defect kind {de['kind']} not implemented")
+                geometric = de["profile"] == core.PROFILE_GEOMETRIC
+                tf = t if (self.t_flag is None or geometric) else self.phase(self.t_flag)[0]
+                ph = np.mod(row["theta0"] + wc * tf + off - de["angle0"], 2 * math.pi)
+                inside = ph < de["span"]                                       # eq. 9
+                if geometric:
+                    r, w = row["ball_radius"], de["width"]
+                    sx = np.minimum(ph / de["span"] * w, w - ph / de["span"] * w)
+                    drop = np.minimum(r - np.sqrt(np.maximum(r * r - sx * sx, 0)), de["depth"])
                     delta = delta - np.where(inside, drop, 0.0)
                 else:
-                    delta = delta - inside * row[core.BP_CD]                   # eq. 10
+                    delta = delta - inside * de["cd"]                          # eq. 10
             ddelta = vx * c + vy * s + wc * sf * (-rx * s + ry * c)
             dpos = np.where(delta > 0, delta, 0.0)
-            q = row[core.BP_KB] * dpos ** 1.5 * (1 + row[core.BP_LAM] * ddelta)  # eq. 2 + film damping
+            q = row["kb"] * dpos ** 1.5 * (1 + row["lam"] * ddelta)          # eq. 2 + film damping
             q = np.where(delta > 0, np.maximum(q, 0.0), 0.0)                    # eq. 8
             fx, fy = -np.sum(q * c), -np.sum(q * s)                            # eqs. 6–7
             f[ix] += fx

@@ -30,7 +30,12 @@ VEL_SCALE = 1e-2
 
 @dataclass
 class SystemArrays:
-    """Everything the core needs for one scenario (plain arrays)."""
+    """Everything the core needs for one scenario (plain arrays), plus the physical matrices.
+
+    ``bearings`` / ``defects`` are the record arrays of :data:`faultgen.core.BEARING_DTYPE` /
+    :data:`faultgen.core.DEFECT_DTYPE`; :meth:`system` packs them with the pre-multiplied matrices
+    into the :class:`faultgen.core.System` the kernels take.
+    """
 
     n: int
     A: np.ndarray
@@ -40,12 +45,9 @@ class SystemArrays:
     a_cos: np.ndarray
     a_sin: np.ndarray
     omega: float
-    bp: np.ndarray
-    bdof: np.ndarray
+    bearings: np.ndarray
     boff: np.ndarray
-    bco: np.ndarray
-    bso: np.ndarray
-    nballs: np.ndarray
+    defects: np.ndarray
     out_dofs: np.ndarray
     out_names: tuple
     fm: np.ndarray = field(default_factory=lambda: np.zeros(3))  # speed fluctuation (a, w_m, psi)
@@ -55,37 +57,56 @@ class SystemArrays:
     K: np.ndarray = field(repr=False, default=None)
     C: np.ndarray = field(repr=False, default=None)
 
-    def args(self, imbalance=True):
-        """The trailing argument tuple of core.rhs / integrators (``imbalance=False`` zeroes it)."""
-        abt = np.ascontiguousarray(np.hstack([self.A, self.B]).T)
+    def system(self, imbalance=True) -> core.System:
+        """The :class:`faultgen.core.System` of this scenario (``imbalance=False`` zeroes the imbalance)."""
+        abt = np.hstack([self.A, self.B]).T
         ac, as_ = (self.a_cos, self.a_sin) if imbalance else (np.zeros(self.n), np.zeros(self.n))
-        return (self.n, abt, np.ascontiguousarray(self.Minv.T), self.a_static, ac, as_, self.omega, self.fm,
-                self.bp, self.bdof, self.boff, self.bco, self.bso, self.nballs)
+        return core.make_system(self.n, abt, self.Minv.T, self.a_static, ac, as_, self.omega, self.fm,
+                                self.bearings, self.boff, self.defects)
 
 
-def bearing_row(b: Bearing, omega_shaft, theta0, lam, defect=None):
-    """The core's parameter row for a bearing; ``defect`` = (angle_centre, width, depth, profile)."""
-    row = np.zeros(core.N_BP)
-    row[core.BP_KB] = b.load_deflection_constant
-    row[core.BP_CR] = b.clearance
-    row[core.BP_OMEGA_C] = b.cage_speed(omega_shaft)
-    row[core.BP_THETA0] = theta0
-    row[core.BP_LAM] = lam
+def bearing_record(b: Bearing, omega_shaft, theta0, lam):
+    """The core's record (:data:`faultgen.core.BEARING_DTYPE`) for a bearing, DOFs unset, no defects."""
+    rec = np.zeros((), dtype=core.BEARING_DTYPE)
+    rec["kb"] = b.load_deflection_constant
+    rec["cr"] = b.clearance
+    rec["omega_c"] = b.cage_speed(omega_shaft)
+    rec["theta0"] = theta0
+    rec["lam"] = lam
+    rec["ball_radius"] = b.ball_diameter / 2
+    rec["ix"], rec["iy"], rec["hx"], rec["hy"] = 0, 1, -1, -1
+    rec["nballs"] = b.n_balls
+    return rec
+
+
+def outer_defect_record(b: Bearing, centre, width, depth, profile):
+    """Defect-table row (:data:`faultgen.core.DEFECT_DTYPE`) of an outer-race spall centred at ``centre``."""
+    rec = np.zeros((), dtype=core.DEFECT_DTYPE)
     r = b.ball_diameter / 2
-    row[core.BP_RADIUS] = r
-    if defect is not None:
-        centre, width, depth, profile = defect
-        ro = b.outer_race_diameter / 2
-        dphi = width / ro
-        row[core.BP_HAS_DEFECT] = 1.0
-        row[core.BP_PHI_D] = (centre - dphi / 2) % (2 * math.pi)
-        row[core.BP_DPHI] = dphi
-        # eq. 10: the ball cannot drop deeper than its curvature allows over a spall of width W
-        row[core.BP_CD] = min(depth, r - math.sqrt(max(r * r - (width / 2) ** 2, 0.0)))
-        row[core.BP_PROFILE] = 1.0 if profile == "geometric" else 0.0
-        row[core.BP_WIDTH] = width
-        row[core.BP_DEPTH] = depth
-    return row
+    ro = b.outer_race_diameter / 2
+    dphi = width / ro
+    rec["kind"] = core.DEFECT_OUTER
+    rec["profile"] = core.PROFILE_GEOMETRIC if profile == "geometric" else core.PROFILE_RECTANGULAR
+    rec["angle0"] = (centre - dphi / 2) % (2 * math.pi)
+    rec["speed"] = 0.0  # the outer ring is fixed
+    rec["span"] = dphi
+    # eq. 10: the ball cannot drop deeper than its curvature allows over a spall of width W
+    rec["cd"] = min(depth, r - math.sqrt(max(r * r - (width / 2) ** 2, 0.0)))
+    rec["width"] = width
+    rec["depth"] = depth
+    return rec
+
+
+def single_bearing_system(b: Bearing, theta0=0.0, defects=(), omega_shaft=0.0, lam=0.0):
+    """A :class:`faultgen.core.System` of one bearing alone (inner ring = DOFs 0, 1; outer ring fixed),
+    balls evenly spaced: for static contact checks with :func:`faultgen.core.bearing_force`."""
+    z = b.n_balls
+    br = bearing_record(b, omega_shaft, theta0, lam)[None]
+    de = np.array(list(defects), dtype=core.DEFECT_DTYPE) if len(defects) else np.zeros(0, core.DEFECT_DTYPE)
+    br["defect_stop"] = de.shape[0]
+    boff = (2 * math.pi * np.arange(z) / z)[None, :]
+    z2 = np.zeros(2)
+    return core.make_system(2, np.zeros((4, 2)), np.eye(2), z2, z2, z2, omega_shaft, np.zeros(3), br, boff, de)
 
 
 def build_system(sc: Scenario) -> SystemArrays:
@@ -122,24 +143,27 @@ def build_system(sc: Scenario) -> SystemArrays:
     defect = (sc.defect_angle, sc.defect_width, sc.defect_depth, sc.defect_profile) if sc.fault == "outer" else None
     bearings.append((test_b, S - 1, defect))
     zmax = max(b.n_balls for b, _, _ in bearings)
-    bp = np.zeros((2, core.N_BP))
-    bdof = -np.ones((2, 4), dtype=np.int64)
-    boff = np.zeros((2, zmax))
-    nballs = np.zeros(2, dtype=np.int64)
+    brec = np.zeros(len(bearings), dtype=core.BEARING_DTYPE)
+    boff = np.zeros((len(bearings), zmax))
+    defects = []
     rng = np.random.default_rng(np.random.SeedSequence([sc.seed, 0xBA11]))
     for i, (b, st, de) in enumerate(bearings):
-        bp[i] = bearing_row(b, omega, sc.cage_angle0, sc.contact_damping, de)
-        bp[i, core.BP_OMEGA_C] *= 1.0 - sc.slip  # cage slip: the balls lag the rolling kinematics
-        bdof[i, 0], bdof[i, 1] = red.x(st), red.y(st)
-        nballs[i] = b.n_balls
+        brec[i] = bearing_record(b, omega, sc.cage_angle0, sc.contact_damping)
+        brec[i]["omega_c"] *= 1.0 - sc.slip  # cage slip: the balls lag the rolling kinematics
+        brec[i]["ix"], brec[i]["iy"] = red.x(st), red.y(st)
+        brec[i]["defect_start"] = len(defects)
+        if de is not None:
+            defects.append(outer_defect_record(b, *de))
+        brec[i]["defect_stop"] = len(defects)
         spacing = 2 * math.pi / b.n_balls
         boff[i, : b.n_balls] = spacing * np.arange(b.n_balls)
         if sc.ball_jitter > 0:
             boff[i, : b.n_balls] += sc.ball_jitter * spacing * rng.standard_normal(b.n_balls)
+    defects = np.array(defects, dtype=core.DEFECT_DTYPE)
     out = [red.x(S - 1), red.y(S - 1)]
     names = ("x", "y")
     if sc.housing_mass > 0:
-        bdof[1, 2], bdof[1, 3] = n_rot, n_rot + 1
+        brec[1]["hx"], brec[1]["hy"] = n_rot, n_rot + 1
         out.append(n_rot + 1)
         names = ("x", "y", "yh")
     f_static = -G * grav
@@ -154,7 +178,7 @@ def build_system(sc: Scenario) -> SystemArrays:
         fs_[red.y(st)] += f0
     sysa = SystemArrays(
         n=n, A=-Minv @ K, B=np.zeros((n, n)), Minv=Minv, a_static=Minv @ f_static,
-        a_cos=Minv @ fc, a_sin=Minv @ fs_, omega=omega, bp=bp, bdof=bdof, boff=boff, bco=np.cos(boff), bso=np.sin(boff), nballs=nballs,
+        a_cos=Minv @ fc, a_sin=Minv @ fs_, omega=omega, bearings=brec, boff=boff, defects=defects,
         out_dofs=np.array(out, dtype=np.int64), out_names=names, y_offset=red.n_plane, n_stations=S,
         fm=np.array([sc.speed_fluctuation, 2 * math.pi * sc.speed_fluctuation_hz,
                      float(rng.uniform(0, 2 * math.pi)) if sc.speed_fluctuation > 0 else 0.0]),
@@ -169,11 +193,11 @@ def build_system(sc: Scenario) -> SystemArrays:
     return sysa
 
 
-def _accel(sysa: SystemArrays, u, t=0.0, with_imbalance=False, args=None):
+def _accel(sysa: SystemArrays, u, t=0.0, with_imbalance=False, system=None):
     """Accelerations dv/dt at displacement u, velocity 0 (contact forces included)."""
     y = np.concatenate([u, np.zeros(sysa.n)])
     dy = np.empty(2 * sysa.n)
-    core.rhs(t, t, y, dy, *(args or sysa.args(imbalance=with_imbalance)))
+    core.rhs(t, t, y, dy, system if system is not None else sysa.system(imbalance=with_imbalance))
     return dy[sysa.n:]
 
 
@@ -184,21 +208,21 @@ def static_equilibrium(sysa: SystemArrays) -> np.ndarray:
     # whole shaft shifted down by the clearance (a rigid shift leaves K u unchanged)
     f = sysa.M @ sysa.a_static
     w = max(abs(f[sysa.y_offset: 2 * sysa.y_offset].sum()) / 2, 1.0)
-    kb = sysa.bp[:, core.BP_KB].min()
+    kb = sysa.bearings["kb"].min()
     delta = (w / kb) ** (2 / 3)
     kg = np.zeros((n, n))
-    for b in range(sysa.bdof.shape[0]):
-        for d in sysa.bdof[b, :2]:
+    for br in sysa.bearings:
+        for d in (br["ix"], br["iy"]):
             kg[d, d] = 1.5 * w / delta
     u_guess = np.linalg.solve(sysa.K + kg, f)
-    cr = sysa.bp[:, core.BP_CR].max()
+    cr = sysa.bearings["cr"].max()
     trans_y = np.zeros(n, dtype=bool)
     trans_y[sysa.y_offset: sysa.y_offset + sysa.n_stations] = True
     u_guess[trans_y] -= cr
-    args = sysa.args(imbalance=False)
+    system = sysa.system(imbalance=False)
 
     def fun(u):
-        return sysa.M @ _accel(sysa, u, args=args)
+        return sysa.M @ _accel(sysa, u, system=system)
 
     try:
         return newton(fun, u_guess, scale=1e-6)
@@ -217,19 +241,19 @@ def relax(sysa: SystemArrays, u_guess, k_guess, t_relax=0.3, zeta=0.7):
     """Integrate the non-rotating, heavily damped system from u_guess; returns the final displacements."""
     n = sysa.n
     C = modal_damping(sysa.M, sysa.K + k_guess, zeta)
-    bp = sysa.bp.copy()
+    br = sysa.bearings.copy()
     # freeze the cage where it is at t = 0 (rotation time phi(0) differs from 0 with speed fluctuation)
-    bp[:, core.BP_THETA0] += bp[:, core.BP_OMEGA_C] * rotation_time(0.0, sysa.fm)
-    bp[:, core.BP_OMEGA_C] = 0.0
-    bp[:, core.BP_LAM] = 0.0
-    abt = np.ascontiguousarray(np.hstack([sysa.A, -sysa.Minv @ C]).T)
-    args = (n, abt, np.ascontiguousarray(sysa.Minv.T), sysa.a_static, np.zeros(n), np.zeros(n), 0.0, np.zeros(3),
-            bp, sysa.bdof, sysa.boff, sysa.bco, sysa.bso, sysa.nballs)
+    br["theta0"] += br["omega_c"] * rotation_time(0.0, sysa.fm)
+    br["omega_c"] = 0.0
+    br["lam"] = 0.0
+    abt = np.hstack([sysa.A, -sysa.Minv @ C]).T
+    system = core.make_system(n, abt, sysa.Minv.T, sysa.a_static, np.zeros(n), np.zeros(n), 0.0, np.zeros(3),
+                              br, sysa.boff, sysa.defects)
     y0 = np.concatenate([u_guess, np.zeros(n)])
     atol = np.concatenate([np.full(n, 1e-12), np.full(n, 1e-9)])
     disp, _, status, _, _ = core.integrate_dopri(
         y0, 0.0, t_relax, t_relax, 1.0, 1, np.arange(n, dtype=np.int64), 1e-8, atol, 1e-6, 1e-4, 1e-14,
-        np.zeros(0), 10_000_000, DIVERGENCE_LIMIT, *args)
+        np.zeros(0), 10_000_000, DIVERGENCE_LIMIT, system)
     if status != 0:
         raise SimulationError(f"static equilibrium not found: relaxation failed ({core.STATUS_MESSAGES[status]})")
     return disp[:, 0].copy()
@@ -256,8 +280,8 @@ def bearing_stiffness_matrix(sysa: SystemArrays, u0, rel=1e-3) -> np.ndarray:
     n = sysa.n
     Kb = np.zeros((n, n))
     base = sysa.M @ sysa.a_static - sysa.K @ u0
-    dofs = sorted({int(d) for d in sysa.bdof.ravel() if d >= 0})
-    h = max(1e-9, rel * sysa.bp[:, core.BP_CR].max())
+    dofs = sorted({int(br[f]) for br in sysa.bearings for f in ("ix", "iy", "hx", "hy") if br[f] >= 0})
+    h = max(1e-9, rel * sysa.bearings["cr"].max())
     for d in dofs:
         up, um = u0.copy(), u0.copy()
         up[d] += h
@@ -288,19 +312,19 @@ def defect_events(sysa: SystemArrays, t0, t1) -> np.ndarray:
     """
     p0, p1 = rotation_time(t0, sysa.fm), rotation_time(t1, sysa.fm)
     evs = []
-    for b in range(sysa.bp.shape[0]):
-        row = sysa.bp[b]
-        if row[core.BP_HAS_DEFECT] < 0.5:
-            continue
-        wc = row[core.BP_OMEGA_C]
-        for j in range(sysa.nballs[b]):
-            base = row[core.BP_THETA0] + sysa.boff[b, j] - row[core.BP_PHI_D]
-            for edge in (0.0, row[core.BP_DPHI]):
-                # rotation times where base + wc phi = edge + 2 pi k
-                k0 = math.ceil((base + wc * p0 - edge) / (2 * math.pi))
-                k1 = math.floor((base + wc * p1 - edge) / (2 * math.pi))
-                ks = np.arange(k0, k1 + 1)
-                evs.append((edge + 2 * math.pi * ks - base) / wc)
+    for b, br in enumerate(sysa.bearings):
+        wc = br["omega_c"]
+        for de in sysa.defects[br["defect_start"]:br["defect_stop"]]:
+            if de["kind"] != core.DEFECT_OUTER:
+                continue
+            for j in range(br["nballs"]):
+                base = br["theta0"] + sysa.boff[b, j] - de["angle0"]
+                for edge in (0.0, de["span"]):
+                    # rotation times where base + wc phi = edge + 2 pi k
+                    k0 = math.ceil((base + wc * p0 - edge) / (2 * math.pi))
+                    k1 = math.floor((base + wc * p1 - edge) / (2 * math.pi))
+                    ks = np.arange(k0, k1 + 1)
+                    evs.append((edge + 2 * math.pi * ks - base) / wc)
     if not evs:
         return np.zeros(0)
     e = np.sort(np.concatenate(evs))
@@ -357,14 +381,14 @@ def integrate(sysa: SystemArrays, sc: Scenario, t_start=None, t_stop=None, fs_in
     if sc.integrator == "rk4":
         n_steps = int(math.ceil(t_end / sc.dt))
         disp, acc, status, steps = core.integrate_rk4(
-            y0, 0.0, sc.dt, n_steps, t_start, dt_out, n_out, sysa.out_dofs, DIVERGENCE_LIMIT, *sysa.args())
+            y0, 0.0, sc.dt, n_steps, t_start, dt_out, n_out, sysa.out_dofs, DIVERGENCE_LIMIT, sysa.system())
         rejected = 0
     else:
         atol = np.concatenate([np.full(n, sc.rtol * DISP_SCALE), np.full(n, sc.rtol * VEL_SCALE)])
         events = defect_events(sysa, 0.0, t_end)
         disp, acc, status, steps, rejected = core.integrate_dopri(
             y0, 0.0, t_end, t_start, dt_out, n_out, sysa.out_dofs, sc.rtol, atol, 1e-6, 1e-4, 1e-13,
-            events, 50_000_000, DIVERGENCE_LIMIT, *sysa.args())
+            events, 50_000_000, DIVERGENCE_LIMIT, sysa.system())
     if status != 0:
         raise SimulationError(f"integration failed ({sc.integrator}, rpm={sc.rpm}): {core.STATUS_MESSAGES[status]}")
     return RawResponse(t_start, fs_int, disp, acc, sysa.out_names, steps, rejected)
@@ -438,17 +462,12 @@ def bearing_static_deflection(bearing: Bearing, load: float, load_angle: float =
 
     check_range("load", load, 0.0, 1e7, lo_open=True)
     th0 = load_angle if cage_angle0 is None else cage_angle0
-    z = bearing.n_balls
-    bp = bearing_row(bearing, 0.0, th0, 0.0)[None, :]
-    bdof = np.array([[0, 1, -1, -1]], dtype=np.int64)
-    boff = (2 * math.pi * np.arange(z) / z)[None, :]
-    bco, bso = np.cos(boff), np.sin(boff)
-    nballs = np.array([z], dtype=np.int64)
+    system = single_bearing_system(bearing, th0)
     fext = load * np.array([math.cos(load_angle), math.sin(load_angle)])
 
     def residual(u):
         y = np.array([u[0], u[1], 0.0, 0.0])
-        fx, fy = core.bearing_force(0, 0.0, 0.0, 1.0, y, 2, bp, bdof, boff, bco, bso, nballs)
+        fx, fy = core.bearing_force(0, 0.0, 0.0, 1.0, y, system)
         return np.array([fx, fy]) + fext
 
     scale = bearing.clearance + (load / bearing.load_deflection_constant) ** (2 / 3)
