@@ -1,12 +1,11 @@
-"""Reading faultgen datasets and row files for the models.
+"""The models' view of faultgen data: a thin layer over the one I/O module (:mod:`faultgen.io`).
 
-Dataset layout (Hugging Face style)::
-
-    DIR/manifest.json                             # at least "channels"; "window", "fs" optional
-    DIR/data/{split}-{i:05d}-of-{n:05d}.parquet   # split in train / validation / test
-
-One Parquet row = one recording in the :mod:`faultgen.io.schema` row schema.  Only the columns a
-model needs are read: the signal channel plus the scalar metadata below.
+Datasets are opened with :func:`faultgen.io.dataset.open_dataset` (manifest, completeness, schema
+version and shard sha256 checked once per process; ``FAULTGEN_VERIFY=0`` skips the hashing), and
+files are read with :mod:`faultgen.io.parquet` (errors name the file).  Training, evaluation and
+sim2real therefore go through the same checks as ``ShardDataset``.  This module only adds what
+models need: picking the channel and reading it with the scalar metadata below into a
+:class:`RowBatch`.  The rows' own metadata wins: a manifest ``fs`` the rows contradict is an error.
 """
 from __future__ import annotations
 
@@ -32,6 +31,7 @@ META_COLUMNS = ("recording_id", "source", "label", "fault", "fs", "rpm", "bpfo_h
 #: sensor's; the envelope baseline works markedly better on it than on displacement), else the
 #: vertical shaft displacement, else the first channel.
 CHANNEL_PREFERENCE = ("accel", "ay", "y")
+
 
 def load_manifest(data_dir) -> dict:
     """``DIR/manifest.json`` as a dict (FaultgenError if missing, not JSON or of an unknown schema)."""

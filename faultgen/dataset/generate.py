@@ -2,8 +2,17 @@
 
 Layout (Hugging Face style): ``OUT/data/{split}-{i:05d}-of-{n:05d}.parquet``, ``OUT/manifest.json``,
 ``OUT/README.md`` and ``OUT/card/*.png``.  One shard is one job: its recordings are simulated in
-index order and the shard is written to a temporary name, then renamed.  The manifest is written
-last, so a dataset without a manifest is incomplete and a rerun finishes only the missing shards.
+index order and the shard is written to a temporary name, then renamed, then its provenance
+sidecar ``data/.{shard}.json`` (build fingerprint = recipe + faultgen + schema version, sha256,
+failed recordings).  The manifest is written last, so a dataset without a manifest is incomplete
+and a rerun finishes only the missing shards; the sidecars are removed once the manifest is in
+place (the manifest then holds the same information).
+
+Safety: ``OUT`` must be empty, or a dataset faultgen recognises (manifest.json with a recipe
+fingerprint, or the state file of an unfinished run).  Every file in it must be one faultgen wrote
+(shards listed in the manifest / of this run, the card files whose sha256 the manifest records,
+temp files, sidecars); anything else is refused with a message naming it, with or without
+``--overwrite``, and ``--overwrite`` removes only faultgen's files.
 """
 from __future__ import annotations
 
