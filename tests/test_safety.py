@@ -18,6 +18,7 @@ import random
 import shutil
 import socket
 import stat
+import time
 from pathlib import Path
 
 import numpy as np
@@ -248,10 +249,45 @@ def free_port():
     return port
 
 
-def scheduler_cases(rng: random.Random, base: Path):
+def garbage_server(rng: random.Random):
+    """A TCP server that is not a Dask scheduler: it answers every connection with random bytes
+    (a Dask client then asks for an absurd buffer).  Returns (address, stop)."""
+    import threading
+
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(8)
+    srv.settimeout(0.2)
+    payload = rng.randbytes(64)
+    stop = threading.Event()
+
+    def serve():
+        while not stop.is_set():
+            try:
+                c, _ = srv.accept()
+            except OSError:
+                continue
+            with c:
+                try:
+                    c.sendall(payload)
+                except OSError:
+                    pass
+        srv.close()
+
+    threading.Thread(target=serve, daemon=True).start()
+    return f"tcp://127.0.0.1:{srv.getsockname()[1]}", stop.set
+
+
+def scheduler_cases(rng: random.Random, base: Path, garbage_addr: str):
     recipe = base / "tiny_s.toml"
     recipe.write_text(TINY_TOML)
     cases = []
+    for k in range(2):
+        d = base / f"daskg{k}"
+        d.mkdir()
+        cases.append(("generate scheduler garbage-server", d,
+                      ["generate", recipe, "--out", d / "ds", "--backend", "dask", "--scheduler", garbage_addr,
+                       "--quiet"]))
     for k in range(6):
         d = base / f"dask{k}"
         d.mkdir()
@@ -376,18 +412,23 @@ def tiny_dataset(tmp_path_factory):
 def test_fuzz_cli_malformed_inputs(tiny_dataset, tmp_path):
     rng = random.Random(SEED)
     marker = tmp_path / "UNPICKLED"
+    addr, stop = garbage_server(rng)
     cases = (import_cases(rng, tmp_path) + output_path_cases(rng, tmp_path, tiny_dataset)
-             + recipe_cases(rng, tmp_path) + scheduler_cases(rng, tmp_path)
+             + recipe_cases(rng, tmp_path) + scheduler_cases(rng, tmp_path, addr)
              + foreign_folder_cases(rng, tmp_path) + corrupt_dataset_cases(rng, tmp_path, tiny_dataset)
              + predict_cases(rng, tmp_path, tiny_dataset, marker))
     failures, by_group = [], {}
     for name, d, argv in cases:
+        t0 = time.perf_counter()
         problems, err = check_case(d, argv)
+        if "scheduler" in name and time.perf_counter() - t0 > 10:
+            problems.append(f"took {time.perf_counter() - t0:.0f} s to fail (must fail fast)")
         group = " ".join(name.split(" ")[:2]).split("=")[0]
         tried, passed = by_group.get(group, (0, 0))
         by_group[group] = (tried + 1, passed + (not problems))
         if problems:
             failures.append(f"{name}: {'; '.join(problems)}")
+    stop()
     assert not marker.exists(), "predict unpickled the model before checking --input"
     total = sum(t for t, _ in by_group.values())
     ok = sum(p for _, p in by_group.values())

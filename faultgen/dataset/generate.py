@@ -335,11 +335,6 @@ def generate(recipe: Recipe, out, jobs: int = 1, backend: str = "loky", schedule
     listed under ``manifest["failed"]``; more than ``max_failures`` aborts (FaultgenError) with the
     finished shards kept for a resume.
     """
-    import joblib
-    from tqdm.auto import tqdm
-
-    from faultgen.io.parquet import check_output_dir, write_json_atomic
-
     if log is None:
         def log(msg):
             print(f"faultgen generate: {msg}", file=sys.stderr)
@@ -350,10 +345,24 @@ def generate(recipe: Recipe, out, jobs: int = 1, backend: str = "loky", schedule
     if max_failures is not None and (isinstance(max_failures, bool) or not isinstance(max_failures, int)
                                      or max_failures < 0):
         raise ParameterError("max_failures", max_failures, "must be an integer >= 0")
+    client = None
     if scheduler is not None:
         if backend != "dask":
             raise ParameterError("scheduler", scheduler, "needs --backend dask")
-        _check_scheduler(scheduler)
+        client = _connect_scheduler(scheduler)  # before anything is written: fail fast, no partial output
+    try:
+        return _generate(recipe, out, jobs, backend, client, overwrite, progress, make_card, max_failures, log)
+    finally:
+        if client is not None:
+            client.close()
+
+
+def _generate(recipe, out, jobs, backend, client, overwrite, progress, make_card, max_failures, log):
+    import joblib
+    from tqdm.auto import tqdm
+
+    from faultgen.io.parquet import check_output_dir, write_json_atomic
+
     out = Path(out)
     manifest_path = out / MANIFEST
     state_path = out / STATE_FILE
@@ -450,7 +459,7 @@ def generate(recipe: Recipe, out, jobs: int = 1, backend: str = "loky", schedule
                 _consume(par(tasks), entries, bar, n_failed, max_failures)
             else:
                 tasks = (joblib.delayed(build_shard)(rd, p, str(out), bfp) for p in todo)
-                _run_dask(tasks, jobs, scheduler, entries, bar, n_failed, max_failures)
+                _run_dask(tasks, jobs, client, entries, bar, n_failed, max_failures)
     finally:
         bar.close()
     wall = time.perf_counter() - t0
@@ -514,17 +523,27 @@ def _consume(results, entries, bar, n_failed, max_failures):
                 "rerun the same command to resume")
 
 
-def _run_dask(tasks, jobs, scheduler, entries, bar, n_failed, max_failures):
+def _connect_scheduler(scheduler: str):
+    """A Dask client of ``scheduler`` or a one-line FaultgenError within ~8 s (TCP probe, then the
+    Dask handshake with a timeout; whatever the handshake raises — a non-Dask server can make it
+    ask for exabytes — is reported, not raised)."""
+    _check_scheduler(scheduler)
+    from dask.distributed import Client
+
+    try:
+        return Client(scheduler, timeout=5)
+    except Exception as e:  # noqa: BLE001 - OSError, TimeoutError, MemoryError from a foreign server...
+        msg = str(e).splitlines()[0][:200] if str(e) else ""
+        raise FaultgenError(f"cannot connect to the Dask scheduler at {scheduler} "
+                            f"({type(e).__name__}{': ' + msg if msg else ''}); is it a Dask scheduler?") from None
+
+
+def _run_dask(tasks, jobs, client, entries, bar, n_failed, max_failures):
     import joblib
     from dask.distributed import Client, LocalCluster
 
-    if scheduler:
-        try:
-            client = Client(scheduler, timeout=5)
-        except (OSError, TimeoutError) as e:
-            raise FaultgenError(f"cannot connect to the Dask scheduler at {scheduler}: {e}") from None
-        cluster = None
-    else:
+    cluster = None
+    if client is None:
         cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None)
         client = Client(cluster)
     try:
@@ -532,8 +551,8 @@ def _run_dask(tasks, jobs, scheduler, entries, bar, n_failed, max_failures):
             par = joblib.Parallel(n_jobs=-1, return_as="generator_unordered")
             _consume(par(tasks), entries, bar, n_failed, max_failures)
     finally:
-        client.close()
-        if cluster is not None:
+        if cluster is not None:  # a client of the user's scheduler is closed by generate()
+            client.close()
             cluster.close()
 
 
