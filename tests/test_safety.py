@@ -483,13 +483,62 @@ def test_outputs_respect_umask(tmp_path):
         os.umask(old)
 
 
-def test_generated_dataset_files_are_world_readable(tiny_dataset):
+def test_generated_dataset_files_follow_umask(tmp_path):
     old = os.umask(0o022)
-    os.umask(old)
-    if old != 0o022:
-        pytest.skip("umask is not 022")
-    for p in [tiny_dataset / "manifest.json", *(tiny_dataset / "data").glob("*.parquet")]:
+    try:
+        generate(Recipe.from_dict(dict(TINY, dataset=dict(TINY["dataset"], recordings=2))), tmp_path / "ds",
+                 progress=False, make_card=False)
+    finally:
+        os.umask(old)
+    files = [tmp_path / "ds" / "manifest.json", *(tmp_path / "ds" / "data").glob("*.parquet")]
+    assert len(files) >= 2
+    for p in files:
         assert stat.S_IMODE(p.stat().st_mode) == 0o644, p
+
+
+def test_checksums_are_verified_once_per_process(tiny_dataset, monkeypatch):
+    import faultgen.io.dataset as fio
+
+    calls = []
+    real = fio.sha256_file
+    monkeypatch.setattr(fio, "sha256_file", lambda p: calls.append(p) or real(p))
+    fio.forget_verified()
+    n = len(json.loads((tiny_dataset / "manifest.json").read_text())["shards"])
+    fio.open_dataset(tiny_dataset)
+    fio.open_dataset(tiny_dataset)
+    assert len(calls) == n  # hashed on first open only
+    fio.open_dataset(tiny_dataset, verify=False)
+    fio.forget_verified()
+    fio.open_dataset(tiny_dataset)
+    assert len(calls) == 2 * n
+
+
+@pytest.mark.parametrize("kind", ["extra", "duplicate", "missing", "schema", "not_listed_dir"])
+def test_shard_dataset_refuses_incomplete_datasets(tiny_dataset, tmp_path, kind):
+    from faultgen.dataset.loader import ShardDataset
+
+    ds = tmp_path / "ds"
+    shutil.copytree(tiny_dataset, ds)
+    m = json.loads((ds / "manifest.json").read_text())
+    first = ds / m["shards"][0]["file"]
+    if kind == "extra":
+        shutil.copy(first, ds / "data" / "test-00007-of-00009.parquet")
+        match = "test-00007-of-00009.parquet is not listed"
+    elif kind == "duplicate":
+        m["shards"].append(m["shards"][0])
+        match = "more than once"
+    elif kind == "missing":
+        first.unlink()
+        match = f"{first.name} listed in manifest.json is missing"
+    elif kind == "schema":
+        m["schema_version"] = 7
+        match = "schema_version 7 is unknown"
+    else:
+        m["shards"][0]["file"] = "elsewhere/" + first.name
+        match = "not under data/"
+    (ds / "manifest.json").write_text(json.dumps(m))
+    with pytest.raises(FaultgenError, match=match):
+        ShardDataset(ds, "train")
 
 
 def test_plan_is_lazy_for_ten_million_recordings():
