@@ -681,3 +681,16 @@ def test_importer_rejects_two_dimensional_signal(tmp_path):
     scipy.io.savemat(str(f), {"X130_DE_time": np.zeros((3000, 2))})
     with pytest.raises(FaultgenError, match=r"X130_DE_time has shape \(3000, 2\)"):
         import_cwru(f)
+
+
+@pytest.mark.parametrize("where, named", [("data/mine.csv", "data/mine.csv"), ("notes.txt", "notes.txt"),
+                                          ("card/mine.png", "card/mine.png"), ("data/sub/x.parquet", "folder .*data/sub")])
+def test_overwrite_of_own_dataset_refuses_a_user_file_inside(tiny_dataset, tmp_path, where, named):
+    ds = tmp_path / "ds"
+    shutil.copytree(tiny_dataset, ds)
+    (ds / where).parent.mkdir(parents=True, exist_ok=True)
+    (ds / where).write_text("mine")
+    before = snapshot(ds)
+    with pytest.raises(FaultgenError, match=named):
+        generate(Recipe.from_dict(TINY), ds, progress=False, overwrite=True, make_card=False)
+    assert snapshot(ds) == before
