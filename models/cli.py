@@ -6,8 +6,6 @@ import json
 import sys
 import textwrap
 
-from faultgen.errors import FaultgenError
-
 TRUST = textwrap.fill(
     "Security: scikit-learn models (logreg, forest, gboost) are stored as joblib files, which are "
     "pickles - loading one can execute code from it. Only load model folders you trust. CNN weights "
@@ -39,12 +37,13 @@ def cmd_evaluate(a):
 def cmd_predict(a):
     from .train import predict
 
+    from faultgen.io.parquet import atomic_write, check_output_file
+
+    if a.out:
+        check_output_file(a.out)  # before any work (and before a pickled model is loaded)
     df = predict(a.model, a.input, channel=a.channel, allow_resample=a.allow_resample)
     if a.out:
-        try:
-            df.to_csv(a.out, index=False)
-        except OSError as e:
-            raise FaultgenError(f"cannot write {a.out}: {e}") from None
+        atomic_write(a.out, lambda tmp: df.to_csv(tmp, index=False))  # no partial CSV, normal permissions
         print(json.dumps({"out": a.out, "recordings": len(df),
                           "outer": int((df["prediction"] == "outer").sum())}), file=sys.stderr)
     else:

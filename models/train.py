@@ -12,7 +12,6 @@ Security: scikit-learn model folders contain a joblib (pickle) file; :func:`eval
 """
 from __future__ import annotations
 
-import json
 import math
 import sys
 import time
