@@ -18,6 +18,7 @@ import random
 import shutil
 import socket
 import stat
+import time
 from pathlib import Path
 
 import numpy as np
@@ -248,10 +249,45 @@ def free_port():
     return port
 
 
-def scheduler_cases(rng: random.Random, base: Path):
+def garbage_server(rng: random.Random):
+    """A TCP server that is not a Dask scheduler: it answers every connection with random bytes
+    (a Dask client then asks for an absurd buffer).  Returns (address, stop)."""
+    import threading
+
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(8)
+    srv.settimeout(0.2)
+    payload = rng.randbytes(64)
+    stop = threading.Event()
+
+    def serve():
+        while not stop.is_set():
+            try:
+                c, _ = srv.accept()
+            except OSError:
+                continue
+            with c:
+                try:
+                    c.sendall(payload)
+                except OSError:
+                    pass
+        srv.close()
+
+    threading.Thread(target=serve, daemon=True).start()
+    return f"tcp://127.0.0.1:{srv.getsockname()[1]}", stop.set
+
+
+def scheduler_cases(rng: random.Random, base: Path, garbage_addr: str):
     recipe = base / "tiny_s.toml"
     recipe.write_text(TINY_TOML)
     cases = []
+    for k in range(2):
+        d = base / f"daskg{k}"
+        d.mkdir()
+        cases.append(("generate scheduler garbage-server", d,
+                      ["generate", recipe, "--out", d / "ds", "--backend", "dask", "--scheduler", garbage_addr,
+                       "--quiet"]))
     for k in range(6):
         d = base / f"dask{k}"
         d.mkdir()
@@ -376,18 +412,23 @@ def tiny_dataset(tmp_path_factory):
 def test_fuzz_cli_malformed_inputs(tiny_dataset, tmp_path):
     rng = random.Random(SEED)
     marker = tmp_path / "UNPICKLED"
+    addr, stop = garbage_server(rng)
     cases = (import_cases(rng, tmp_path) + output_path_cases(rng, tmp_path, tiny_dataset)
-             + recipe_cases(rng, tmp_path) + scheduler_cases(rng, tmp_path)
+             + recipe_cases(rng, tmp_path) + scheduler_cases(rng, tmp_path, addr)
              + foreign_folder_cases(rng, tmp_path) + corrupt_dataset_cases(rng, tmp_path, tiny_dataset)
              + predict_cases(rng, tmp_path, tiny_dataset, marker))
     failures, by_group = [], {}
     for name, d, argv in cases:
+        t0 = time.perf_counter()
         problems, err = check_case(d, argv)
+        if "scheduler" in name and time.perf_counter() - t0 > 10:
+            problems.append(f"took {time.perf_counter() - t0:.0f} s to fail (must fail fast)")
         group = " ".join(name.split(" ")[:2]).split("=")[0]
         tried, passed = by_group.get(group, (0, 0))
         by_group[group] = (tried + 1, passed + (not problems))
         if problems:
             failures.append(f"{name}: {'; '.join(problems)}")
+    stop()
     assert not marker.exists(), "predict unpickled the model before checking --input"
     total = sum(t for t, _ in by_group.values())
     ok = sum(p for _, p in by_group.values())
@@ -442,13 +483,62 @@ def test_outputs_respect_umask(tmp_path):
         os.umask(old)
 
 
-def test_generated_dataset_files_are_world_readable(tiny_dataset):
+def test_generated_dataset_files_follow_umask(tmp_path):
     old = os.umask(0o022)
-    os.umask(old)
-    if old != 0o022:
-        pytest.skip("umask is not 022")
-    for p in [tiny_dataset / "manifest.json", *(tiny_dataset / "data").glob("*.parquet")]:
+    try:
+        generate(Recipe.from_dict(dict(TINY, dataset=dict(TINY["dataset"], recordings=2))), tmp_path / "ds",
+                 progress=False, make_card=False)
+    finally:
+        os.umask(old)
+    files = [tmp_path / "ds" / "manifest.json", *(tmp_path / "ds" / "data").glob("*.parquet")]
+    assert len(files) >= 2
+    for p in files:
         assert stat.S_IMODE(p.stat().st_mode) == 0o644, p
+
+
+def test_checksums_are_verified_once_per_process(tiny_dataset, monkeypatch):
+    import faultgen.io.dataset as fio
+
+    calls = []
+    real = fio.sha256_file
+    monkeypatch.setattr(fio, "sha256_file", lambda p: calls.append(p) or real(p))
+    fio.forget_verified()
+    n = len(json.loads((tiny_dataset / "manifest.json").read_text())["shards"])
+    fio.open_dataset(tiny_dataset)
+    fio.open_dataset(tiny_dataset)
+    assert len(calls) == n  # hashed on first open only
+    fio.open_dataset(tiny_dataset, verify=False)
+    fio.forget_verified()
+    fio.open_dataset(tiny_dataset)
+    assert len(calls) == 2 * n
+
+
+@pytest.mark.parametrize("kind", ["extra", "duplicate", "missing", "schema", "not_listed_dir"])
+def test_shard_dataset_refuses_incomplete_datasets(tiny_dataset, tmp_path, kind):
+    from faultgen.dataset.loader import ShardDataset
+
+    ds = tmp_path / "ds"
+    shutil.copytree(tiny_dataset, ds)
+    m = json.loads((ds / "manifest.json").read_text())
+    first = ds / m["shards"][0]["file"]
+    if kind == "extra":
+        shutil.copy(first, ds / "data" / "test-00007-of-00009.parquet")
+        match = "test-00007-of-00009.parquet is not listed"
+    elif kind == "duplicate":
+        m["shards"].append(m["shards"][0])
+        match = "more than once"
+    elif kind == "missing":
+        first.unlink()
+        match = f"{first.name} listed in manifest.json is missing"
+    elif kind == "schema":
+        m["schema_version"] = 7
+        match = "schema_version 7 is unknown"
+    else:
+        m["shards"][0]["file"] = "elsewhere/" + first.name
+        match = "not under data/"
+    (ds / "manifest.json").write_text(json.dumps(m))
+    with pytest.raises(FaultgenError, match=match):
+        ShardDataset(ds, "train")
 
 
 def test_plan_is_lazy_for_ten_million_recordings():
@@ -591,3 +681,16 @@ def test_importer_rejects_two_dimensional_signal(tmp_path):
     scipy.io.savemat(str(f), {"X130_DE_time": np.zeros((3000, 2))})
     with pytest.raises(FaultgenError, match=r"X130_DE_time has shape \(3000, 2\)"):
         import_cwru(f)
+
+
+@pytest.mark.parametrize("where, named", [("data/mine.csv", "data/mine.csv"), ("notes.txt", "notes.txt"),
+                                          ("card/mine.png", "card/mine.png"), ("data/sub/x.parquet", "folder .*data/sub")])
+def test_overwrite_of_own_dataset_refuses_a_user_file_inside(tiny_dataset, tmp_path, where, named):
+    ds = tmp_path / "ds"
+    shutil.copytree(tiny_dataset, ds)
+    (ds / where).parent.mkdir(parents=True, exist_ok=True)
+    (ds / where).write_text("mine")
+    before = snapshot(ds)
+    with pytest.raises(FaultgenError, match=named):
+        generate(Recipe.from_dict(TINY), ds, progress=False, overwrite=True, make_card=False)
+    assert snapshot(ds) == before
