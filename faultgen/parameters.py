@@ -191,6 +191,22 @@ PARAMETERS: dict[str, Parameter] = {p.name: p for p in [
     P("dt", "numerics", "float", 1e-6, "fixed RK4 step", unit="s", low=1e-9, high=1e-3),
     P("seed", "numerics", "int", 0, "seed of noise, ball jitter and background", low=0, high=2 ** 63 - 1,
       recipe=False),
+    # -- rig background shape (faultgen.physics.sensors.rig_background; fitted by `faultgen calibrate`) --
+    P("background_impact_share", "measurement", "float", 0.0,
+      "share of the background power in aperiodic impacts (damage elsewhere; 0 = healthy machine, near Gaussian)",
+      low=0.0, high=1.0),
+    P("background_impact_rate", "measurement", "float", 10.0, "mean rate of the aperiodic background impacts",
+      unit="1/s", low=0.01, high=1e5),
+    P("background_harmonic_share", "measurement", "float", None,
+      "share of the background power in shaft harmonics 1-5x (default: random per seed)",
+      low=0.0, high=1.0, optional=True),
+    P("background_tone_share", "measurement", "float", None,
+      "share of the background power in 1-4 random tones (default: random per seed)",
+      low=0.0, high=1.0, optional=True),
+    P("background_slope", "measurement", "float", 1.0,
+      "exponent of the broadband background PSD ~ f^-slope (1 = pink, 0 = white)", low=-3.0, high=3.0),
+    P("background_low_cut", "measurement", "float", 0.0,
+      "no broadband background below this frequency (0 = none)", unit="Hz", low=0.0, high=1e5),
 ]}
 del P
 

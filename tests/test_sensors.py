@@ -102,3 +102,81 @@ def test_speed_fluctuation_modulates_the_defect_event_rate():
     assert gaps.max() / gaps.min() == pytest.approx(1.05 / 0.95, rel=0.02)
     steady = defect_events(build_system(sc.replace(speed_fluctuation=0.0)), 0.0, 1.0)[::2]
     assert np.ptp(np.diff(steady)) < 1e-9
+
+
+# -- healthy background impulsiveness (issue 12) -------------------------------------------------
+def _cwru_like_healthy(seed, **kw):
+    """CWRU-like chain: 6205-2RS at 1797 rpm, housing 2 kg at 1.5 kHz, mounting resonance 3.5 kHz,
+    background 0.7 m/s^2, 200 N, 48 kHz (the rate of the CWRU healthy baseline 97)."""
+    sc = Scenario(bearing="6205-2RS", rpm=1797.0, housing_mass=2.0, housing_frequency=1500.0,
+                  sensor_frequency=3500.0, background_rms=0.7, radial_load=200.0, fs=48000.0,
+                  duration=1.0, settle_time=0.05, seed=seed, **kw)
+    return simulate(sc).channels["accel"]
+
+
+def _kurt(x):
+    x = x - x.mean()
+    return float(np.mean(x ** 4) / np.mean(x ** 2) ** 2)
+
+
+def test_healthy_machine_is_near_gaussian_and_impacts_raise_kurtosis():
+    # Before: impacts took a Dirichlet(1/6 mean) share -> kurtosis per seed 2.6..56, pooled 6.2.
+    # A healthy machine is near Gaussian (kurtosis ~3): with the default impact share (0) every
+    # seed stays in [2, 4.5] and the median in [2.5, 4]; an explicit 30 % share makes it impulsive.
+    seeds = range(8)
+    k0 = [_kurt(_cwru_like_healthy(s)) for s in seeds]
+    assert all(2.0 <= k <= 4.5 for k in k0), k0
+    assert 2.5 <= np.median(k0) <= 4.0, k0
+    k3 = [_kurt(_cwru_like_healthy(s, background_impact_share=0.3)) for s in seeds]
+    assert np.median(k3) > 6.0, k3
+    assert sum(a > b for a, b in zip(k3, k0)) >= 7
+
+
+def test_background_shares_given_and_free():
+    rng = np.random.default_rng(1)
+    w = sensors.background_shares(rng, 0.2, harmonic_share=0.5, tone_share=0.1)
+    assert w == pytest.approx([0.5, 0.2, 0.1, 0.2])
+    w = sensors.background_shares(rng, 0.8, harmonic_share=0.4, tone_share=0.2)  # > 1: normalised
+    assert w == pytest.approx([0.4 / 1.4, 0.0, 0.2 / 1.4, 0.8 / 1.4])
+    w = sensors.background_shares(rng, 0.0)
+    assert w.sum() == pytest.approx(1.0) and w[3] == 0.0 and (w[:3] > 0).all()
+
+
+def test_background_impacts_rate_and_spectrum_shape():
+    fs, n = 20000.0, 200000
+    # impact share and rate: more impulsive with a larger share, less with a higher rate
+    k = {}
+    for share, rate in ((0.0, 10.0), (0.5, 10.0), (0.5, 1000.0)):
+        x = sensors.rig_background(n, fs, 1800.0, 1.0, np.random.default_rng(3), impact_share=share,
+                                   impact_rate=rate)
+        assert np.std(x) == pytest.approx(1.0, rel=1e-6)
+        k[share, rate] = _kurt(x)
+    assert k[0.0, 10.0] < 3.5 < 10 < k[0.5, 10.0]
+    assert k[0.5, 1000.0] < 0.5 * k[0.5, 10.0]
+    # broadband shape: slope 0 = white; low cut removes it below the cut
+    x = sensors.pink_noise(n, fs, np.random.default_rng(4), slope=0.0, low_cut=500.0)
+    f, p = ssig.welch(x, fs=fs, nperseg=4096)
+    assert np.median(p[(f > 1000) & (f < 2000)]) == pytest.approx(np.median(p[(f > 6000) & (f < 8000)]), rel=0.2)
+    assert np.max(p[(f > 20) & (f < 400)]) < 1e-3 * np.median(p[(f > 1000) & (f < 2000)])
+    x = sensors.pink_noise(n, fs, np.random.default_rng(4), slope=2.0)
+    f, p = ssig.welch(x, fs=fs, nperseg=4096)
+    ratio = np.median(p[(f > 900) & (f < 1100)]) / np.median(p[(f > 1800) & (f < 2200)])
+    assert ratio == pytest.approx(4.0, rel=0.25)  # f^-2: an octave is a factor 4
+
+
+def test_background_parameters_reach_the_accel_channel():
+    base = dict(bearing="6205-2RS", rpm=1800.0, housing_mass=2.0, background_rms=1.0, fs=20000.0,
+                duration=0.5, settle_time=0.05, seed=5)
+    a0 = simulate(Scenario(**base)).channels["accel"]
+    a1 = simulate(Scenario(**base, background_harmonic_share=0.9)).channels["accel"]
+    f, p0 = ssig.welch(a0, fs=20000.0, nperseg=4000)
+    _, p1 = ssig.welch(a1, fs=20000.0, nperseg=4000)
+    lines = np.zeros(f.size, bool)
+    for k in range(1, 6):  # shaft harmonics 1-5 x 30 Hz
+        lines |= abs(f - 30.0 * k) < 2.0
+    assert p1[lines].sum() / p1.sum() > 0.6
+    assert p1[lines].sum() / p1.sum() > p0[lines].sum() / p0.sum()
+    a2 = simulate(Scenario(**base, background_harmonic_share=0.0, background_tone_share=0.0,
+                           background_low_cut=2000.0)).channels["accel"]
+    _, p2 = ssig.welch(a2, fs=20000.0, nperseg=4000)
+    assert p2[(f > 50) & (f < 1500)].sum() < 0.02 * p2.sum()

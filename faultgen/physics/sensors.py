@@ -1,7 +1,7 @@
 """Measurement chain between the housing motion and the recorded accelerometer signal.
 
     housing acceleration (from the ODE) x transmission gain + other rig components (shaft
-    harmonics, modulated pink noise, tones, aperiodic impacts) -> structural/mounting resonance
+    harmonics, modulated coloured noise, tones, aperiodic impacts) -> structural/mounting resonance
     (base-excited SDOF) -> + white sensor noise -> anti-alias FIR + decimation to fs -> ADC
 
 Each ball hitting a spall excites the resonance, which rings: the impulsive, band-limited
@@ -33,25 +33,82 @@ def _prewarped_bilinear(num, den, fs, f_warp):
     return ssig.bilinear(num, den, fs=k / 2)
 
 
-def pink_noise(n: int, fs: float, rng: np.random.Generator, f_min: float = 1.0) -> np.ndarray:
-    """Unit-RMS 1/f noise (power spectral density ~ 1/f above f_min)."""
+def pink_noise(n: int, fs: float, rng: np.random.Generator, f_min: float = 1.0, slope: float = 1.0,
+               low_cut: float = 0.0) -> np.ndarray:
+    """Unit-RMS coloured noise: power spectral density ~ f^-slope above f_min (slope 1 = pink),
+    flat below f_min, and none below ``low_cut`` [Hz] (0 = no cut)."""
     spec = np.fft.rfft(rng.standard_normal(n))
     f = np.fft.rfftfreq(n, 1 / fs)
-    spec *= 1.0 / np.sqrt(np.maximum(f, f_min))
+    spec *= np.maximum(f, f_min) ** (-0.5 * slope)
     spec[0] = 0.0
+    if low_cut > 0:
+        spec[f < low_cut] = 0.0
     x = np.fft.irfft(spec, n)
     return x / (np.std(x) or 1.0)
 
 
+#: Default share of the rig background's power in aperiodic impacts: none.  A healthy machine's
+#: housing vibration is close to Gaussian (kurtosis ~ 3 is the textbook healthy value of condition
+#: monitoring; impulsiveness is what damage adds: bearing spalls, gear cracks, looseness, rubs,
+#: cavitation).  The impacts model such damage in *other* components, so a healthy machine has none.
+#: They are strongly non-Gaussian: an impact train of rate lambda whose rings decay in tau has excess
+#: kurtosis ~ 4.5 / (lambda tau) (shot noise), ~ 700 for 10 impacts/s ringing 0.6 ms, and a share w
+#: of the power adds ~ w^2 times that -- more where the rings fall on the mounting resonance, which
+#: amplifies them (measured: w = 1 % already gives kurtosis up to 10 at 12 kHz through a 3.5 kHz
+#: resonance).  Recipes randomize the share (e.g. 0–0.3) so that impulsiveness alone is no fault.
+DEFAULT_IMPACT_SHARE = 0.0
+#: Default mean rate of the aperiodic impacts [1/s] (Poisson times).
+DEFAULT_IMPACT_RATE = 10.0
+
+
+def background_options(sc) -> dict:
+    """The Scenario's ``background_*`` shape parameters as :func:`rig_background` keywords."""
+    return dict(impact_share=sc.background_impact_share, impact_rate=sc.background_impact_rate,
+                harmonic_share=sc.background_harmonic_share, tone_share=sc.background_tone_share,
+                slope=sc.background_slope, low_cut=sc.background_low_cut)
+
+
+def background_shares(rng: np.random.Generator, impact_share: float, harmonic_share=None, tone_share=None):
+    """Power shares of (shaft harmonics, coloured noise, tones, impacts), summing to 1.
+
+    Given shares are kept (normalised if they add up to more than 1); the power left over goes to
+    the components not given, split by a Dirichlet(2, 2, 1) draw (harmonics, noise, tones).  The
+    draw is always made, so the random stream does not depend on which shares are given.
+    """
+    split = rng.dirichlet([2.0, 2.0, 1.0])
+    given = {0: harmonic_share, 2: tone_share, 3: impact_share}
+    given = {k: float(v) for k, v in given.items() if v is not None}
+    total = sum(given.values())
+    if total > 1.0:
+        given = {k: v / total for k, v in given.items()}
+        total = 1.0
+    free = [k for k in range(3) if k not in given]  # noise (1) is always free unless shares fill 1
+    w = np.zeros(4)
+    for k, v in given.items():
+        w[k] = v
+    rest = 1.0 - total
+    if free and rest > 0:
+        s = sum(split[k] for k in free)
+        for k in free:
+            w[k] = rest * split[k] / s
+    return w
+
+
 def rig_background(n: int, fs: float, rpm: float, rms: float, rng: np.random.Generator,
-                   harmonics: int = 5) -> np.ndarray:
-    """Other rig components at the sensor, total RMS = ``rms`` [m/s^2], as four random shares:
+                   harmonics: int = 5, *, impact_share: float = DEFAULT_IMPACT_SHARE,
+                   impact_rate: float = DEFAULT_IMPACT_RATE, harmonic_share=None, tone_share=None,
+                   slope: float = 1.0, low_cut: float = 0.0) -> np.ndarray:
+    """Other rig components at the sensor, total RMS = ``rms`` [m/s^2], as four power shares
+    (:func:`background_shares`):
 
     * shaft harmonics 1..k x (random amplitudes ~1/k and phases: imbalance, misalignment);
-    * pink noise, amplitude-modulated at the shaft rate (random depth 0..0.6);
+    * coloured noise (PSD ~ f^-slope, none below ``low_cut``), amplitude-modulated at the shaft
+      rate (random depth 0..0.6);
     * 1–4 tones at random frequencies (electrical, fans, gears of other components);
-    * aperiodic impacts (Poisson times, each ringing a random resonance): impulsiveness that is
-      *not* at a bearing frequency, so impulsiveness alone does not mean "outer-race defect".
+    * aperiodic impacts (Poisson times at ``impact_rate`` per second, each ringing one random
+      resonance at 5–20 % of fs, damping 2–10 %), with ``impact_share`` of the power: impulsiveness
+      that is *not* at a bearing frequency.  The default share keeps a healthy machine near
+      Gaussian (:data:`DEFAULT_IMPACT_SHARE`).
     """
     if rms <= 0:
         return np.zeros(n)
@@ -67,21 +124,21 @@ def rig_background(n: int, fs: float, rpm: float, rms: float, rng: np.random.Gen
         if k * fr < fs / 2:
             h += rng.rayleigh(1.0 / k) * np.sin(2 * math.pi * k * fr * t + rng.uniform(0, 2 * math.pi))
     depth = rng.uniform(0.0, 0.6)
-    pink = pink_noise(n, fs, rng) * (1 + depth * np.sin(2 * math.pi * fr * t + rng.uniform(0, 2 * math.pi)))
+    noise = pink_noise(n, fs, rng, slope=slope, low_cut=low_cut)
+    noise = noise * (1 + depth * np.sin(2 * math.pi * fr * t + rng.uniform(0, 2 * math.pi)))
     tones = np.zeros(n)
     for _ in range(int(rng.integers(1, 5))):
         f = rng.uniform(20.0, 0.45 * fs)
         tones += rng.rayleigh(1.0) * np.sin(2 * math.pi * f * t + rng.uniform(0, 2 * math.pi))
     impacts = np.zeros(n)
-    rate = rng.uniform(0.5, 30.0)  # impacts per second
-    k_imp = rng.poisson(rate * n / fs)
+    k_imp = rng.poisson(impact_rate * n / fs)
     if k_imp:
         impacts[rng.integers(0, n, k_imp)] = rng.standard_normal(k_imp)
-        f_ring = rng.uniform(0.05, 0.4) * fs
+        f_ring = rng.uniform(0.05, 0.2) * fs  # below the output Nyquist at the default 2x internal grid
         zeta = rng.uniform(0.02, 0.1)
         impacts = sensor_resonance(impacts, fs, f_ring, zeta)
-    shares = rng.dirichlet([2.0, 2.0, 1.0, 1.0])
-    x = sum(math.sqrt(w) * unit(c) for w, c in zip(shares, (h, pink, tones, impacts)))
+    shares = background_shares(rng, impact_share, harmonic_share, tone_share)
+    x = sum(math.sqrt(w) * unit(c) for w, c in zip(shares, (h, noise, tones, impacts)))
     return rms * unit(x)
 
 
