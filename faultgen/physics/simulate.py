@@ -415,7 +415,7 @@ def simulate(sc: Scenario, recording_id: str | None = None):
         a = sc.accel_gain * (a - a.mean())
         rng_m = np.random.default_rng(np.random.SeedSequence([sc.seed, 0xACC]))
         # the other rig components shake the same structure: they pass the mounting resonance too
-        a = a + sensors.rig_background(a.size, fs_int, sc.rpm, sc.background_rms, rng_m)
+        a = a + sensors.rig_background(a.size, fs_int, sc.rpm, sc.background_rms, rng_m, **sensors.background_options(sc))
         if sc.sensor_frequency > 0:
             a = sensors.sensor_resonance(a, fs_int, sc.sensor_frequency, sc.sensor_damping)
         if sc.accel_noise_rms > 0:
