@@ -195,6 +195,7 @@ def _register_extra(sub):
     from faultgen import cli_data
 
     cli_data.register(sub)
+    __import__("faultgen.realdata.calibrate", fromlist=["register"]).register(sub)
     for ep in entry_points(group=COMMAND_GROUP):
         try:
             register = ep.load()

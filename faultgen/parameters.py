@@ -207,6 +207,9 @@ PARAMETERS: dict[str, Parameter] = {p.name: p for p in [
       "exponent of the broadband background PSD ~ f^-slope (1 = pink, 0 = white)", low=-3.0, high=3.0),
     P("background_low_cut", "measurement", "float", 0.0,
       "no broadband background below this frequency (0 = none)", unit="Hz", low=0.0, high=1e5),
+    P("background_comb_share", "measurement", "float", 0.0,
+      "share of the background power in a comb of shaft orders 6x and up (periodic forcing lines)",
+      low=0.0, high=1.0),
 ]}
 del P
 

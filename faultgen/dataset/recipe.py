@@ -7,6 +7,10 @@ where every physical parameter is either a plain value (fixed) or a distribution
     defect_width_mm = { dist = "loguniform", low = 0.1, high = 3.0 }
     bearing = { dist = "choice", values = ["paper", "6205-2RS"], weights = [1, 1] }
 
+``[dataset] calibration = "rig.toml"`` (a path relative to the recipe, written by ``faultgen
+calibrate`` from one healthy recording of a target machine) merges that file's ``[parameters]`` over
+the recipe's.
+
 Recording i draws its parameters from ``SeedSequence([seed, i])`` in a fixed order, so a
 recording is a pure function of (recipe, i): the same whatever the number of workers.
 """
@@ -84,7 +88,7 @@ class Recipe:
             raise ParameterError("recipe", str(path), f"must be a readable file ({e.strerror})") from None
         except tomllib.TOMLDecodeError as e:
             raise ParameterError("recipe", str(path), f"must be valid TOML ({e})") from None
-        return cls.from_dict(d, str(path))
+        return cls.from_dict(_with_calibration(d, path), str(path))
 
     def with_overrides(self, recordings=None, duration=None, seed=None) -> "Recipe":
         ds = dict(self.dataset)
@@ -168,6 +172,35 @@ class Recipe:
             kw["ball_diameter"] = float(b.ball_diameter * (1 + jit * u[0]))
             kw["pitch_diameter"] = float(b.pitch_diameter * (1 + jit * u[1]))
         return Scenario(**kw), {k: v for k, v in drawn.items() if v is not None}
+
+
+def _with_calibration(d: dict, path: Path) -> dict:
+    """``[dataset] calibration = "rig.toml"`` (relative to the recipe): the fragment's ``[parameters]``
+    (written by ``faultgen calibrate``) override the recipe's.  The key itself is consumed here, so
+    a recipe without it is unchanged (same fingerprint)."""
+    ds = d.get("dataset")
+    if not isinstance(ds, dict) or "calibration" not in ds:
+        return d
+    ds = dict(ds)
+    ref = ds.pop("calibration")
+    field = "dataset.calibration"
+    if not isinstance(ref, str) or not ref:
+        raise ParameterError(field, ref, "must be the path of a calibration TOML (relative to the recipe)")
+    cpath = Path(ref) if Path(ref).is_absolute() else path.parent / ref
+    if not cpath.is_file():
+        raise ParameterError(field, ref, f"must be an existing TOML file (looked for {cpath})")
+    try:
+        frag = tomllib.loads(cpath.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, OSError, tomllib.TOMLDecodeError) as e:
+        raise ParameterError(field, ref, f"must be a readable UTF-8 TOML file ({type(e).__name__})") from None
+    extra = set(frag) - {"parameters", "calibration"}
+    if extra or not isinstance(frag.get("parameters"), dict):
+        raise ParameterError(f"{field}.{sorted(extra)[0] if extra else 'parameters'}", ref,
+                             "a calibration file holds a [parameters] table (and optionally [calibration])")
+    params = d.get("parameters", {})
+    if not isinstance(params, dict):
+        raise ParameterError("parameters", params, "must be a table")
+    return {**d, "dataset": ds, "parameters": {**params, **frag["parameters"]}}
 
 
 def _check_type(key, v, t):

@@ -65,7 +65,7 @@ def background_options(sc) -> dict:
     """The Scenario's ``background_*`` shape parameters as :func:`rig_background` keywords."""
     return dict(impact_share=sc.background_impact_share, impact_rate=sc.background_impact_rate,
                 harmonic_share=sc.background_harmonic_share, tone_share=sc.background_tone_share,
-                slope=sc.background_slope, low_cut=sc.background_low_cut)
+                slope=sc.background_slope, low_cut=sc.background_low_cut, comb_share=sc.background_comb_share)
 
 
 def background_shares(rng: np.random.Generator, impact_share: float, harmonic_share=None, tone_share=None):
@@ -97,7 +97,7 @@ def background_shares(rng: np.random.Generator, impact_share: float, harmonic_sh
 def rig_background(n: int, fs: float, rpm: float, rms: float, rng: np.random.Generator,
                    harmonics: int = 5, *, impact_share: float = DEFAULT_IMPACT_SHARE,
                    impact_rate: float = DEFAULT_IMPACT_RATE, harmonic_share=None, tone_share=None,
-                   slope: float = 1.0, low_cut: float = 0.0) -> np.ndarray:
+                   slope: float = 1.0, low_cut: float = 0.0, comb_share: float = 0.0) -> np.ndarray:
     """Other rig components at the sensor, total RMS = ``rms`` [m/s^2], as four power shares
     (:func:`background_shares`):
 
@@ -108,7 +108,9 @@ def rig_background(n: int, fs: float, rpm: float, rms: float, rng: np.random.Gen
     * aperiodic impacts (Poisson times at ``impact_rate`` per second, each ringing one random
       resonance at 5–20 % of fs, damping 2–10 %), with ``impact_share`` of the power: impulsiveness
       that is *not* at a bearing frequency.  The default share keeps a healthy machine near
-      Gaussian (:data:`DEFAULT_IMPACT_SHARE`).
+      Gaussian (:data:`DEFAULT_IMPACT_SHARE`);
+    * optionally (``comb_share`` > 0, taken first, the four above share the rest) a comb of shaft
+      orders 6x and up (:func:`shaft_comb`), the line spectrum of a real machine's periodic forcing.
     """
     if rms <= 0:
         return np.zeros(n)
@@ -138,8 +140,36 @@ def rig_background(n: int, fs: float, rpm: float, rms: float, rng: np.random.Gen
         zeta = rng.uniform(0.02, 0.1)
         impacts = sensor_resonance(impacts, fs, f_ring, zeta)
     shares = background_shares(rng, impact_share, harmonic_share, tone_share)
-    x = sum(math.sqrt(w) * unit(c) for w, c in zip(shares, (h, noise, tones, impacts)))
+    parts = [h, noise, tones, impacts]
+    if comb_share > 0:  # drawn last: without a comb the random stream is the one of before
+        shares = np.append((1.0 - min(comb_share, 1.0)) * shares, min(comb_share, 1.0))
+        parts.append(shaft_comb(n, fs, fr, rng, slope=slope))
+    x = sum(math.sqrt(w) * unit(c) for w, c in zip(shares, parts))
     return rms * unit(x)
+
+
+#: Lowest shaft order of the comb (orders 1-5 are the ``harmonics`` component).
+COMB_FIRST_ORDER = 6
+
+
+def shaft_comb(n: int, fs: float, fr: float, rng: np.random.Generator, slope: float = 1.0) -> np.ndarray:
+    """Unit-RMS comb of shaft orders 6, 7, ... up to the Nyquist: the rig's periodic forcing at
+    high shaft orders (motor slots and poles, couplings, fan blades), with Rayleigh amplitudes of
+    mean-square ~ f^-slope (the same envelope as the broadband background: one forcing spectrum,
+    periodic and random parts) and random phases.  Each line sits on the nearest FFT bin of the
+    n-sample record (at most fs / 2n off)."""
+    spec = np.zeros(n // 2 + 1, complex)
+    k = np.arange(COMB_FIRST_ORDER, int(0.5 * fs / fr) + 1) if fr > 0 else np.arange(0)
+    if k.size == 0:
+        return np.zeros(n)
+    f = k * fr
+    amp = rng.rayleigh(1.0, k.size) * f ** (-0.5 * slope)
+    phase = rng.uniform(0, 2 * np.pi, k.size)
+    bins = np.clip(np.rint(f * n / fs).astype(int), 1, n // 2)
+    np.add.at(spec, bins, amp * np.exp(1j * phase))
+    x = np.fft.irfft(spec, n)
+    sd = np.std(x)
+    return x / sd if sd > 0 else x
 
 
 def quantize(x: np.ndarray, bits: int, headroom: float = 1.25) -> np.ndarray:
