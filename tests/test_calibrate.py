@@ -194,3 +194,17 @@ def test_calibrated_rig_matches_cwru_97(tmp_path, capsys):
     assert np.argmax(b_sim) == np.argmax(b_real)                         # 3-6 kHz: the resonance band
     assert np.max(np.abs(b_sim - b_real)) < 0.10, (b_sim.round(3), b_real.round(3))
     assert 0.5 * np.abs(b_sim - b_real).sum() < 0.15                     # total-variation distance
+
+
+def test_impulsive_healthy_recording_gets_an_impact_share(tmp_path):
+    """A recording more impulsive than its calibrated chain (kurtosis > chain + 1) gets an impact
+    share by bisection on the chain's kurtosis; a near-Gaussian one (above) gets none."""
+    from faultgen.realdata.calibrate import chain_only
+
+    kw = dict(KNOWN["pink-3k"], background_impact_share=0.2)
+    path, sc = _healthy_row(tmp_path, "imp", **kw)
+    cal = calibrate(path, tmp_path / "imp.toml", spread=0.0)
+    assert cal.info["kurtosis"] > cal.info["chain_kurtosis_without_impacts"] + 1.0
+    assert 0.03 < cal.background_impact_share < 0.6
+    k_chain = np.median([kurtosis(chain_only(cal, sc.rpm, sc.fs, s)) for s in range(8)])
+    assert k_chain == pytest.approx(cal.info["kurtosis"], abs=1.5)
