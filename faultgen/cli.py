@@ -89,9 +89,12 @@ def cmd_simulate(a):
     from faultgen.physics.scenario import Scenario
     from faultgen.physics.simulate import simulate
 
+    from faultgen.io.parquet import check_output_file
+
     kw = {p.name: from_key_value(p, getattr(a, p.key)) for p in SCENARIO_PARAMETERS.values()
           if getattr(a, p.key) is not None}
     sc = Scenario(**kw)
+    check_output_file(a.out)  # before the work: an unwritable --out fails at once
     t0 = time.perf_counter()
     rec = simulate(sc, recording_id=a.recording_id)
     wall = time.perf_counter() - t0
@@ -211,14 +214,14 @@ def main(argv=None) -> int:
     parser = build_parser()
     a = parser.parse_args(argv)
     try:
-        a.func(a)
+        rc = a.func(a)  # a command returns its exit status (None = 0)
     except FaultgenError as e:
         print(f"faultgen {a.command}: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"faultgen {a.command}: interrupted", file=sys.stderr)
         return 130
-    return 0
+    return int(rc or 0)
 
 
 if __name__ == "__main__":

@@ -36,7 +36,8 @@ def cmd_generate(a):
     if manifest.get("failed"):
         print(f"faultgen generate: {len(manifest['failed'])} recording(s) failed to simulate; the dataset in "
               f"{a.out} is complete but smaller (see 'failed' in manifest.json)", file=sys.stderr)
-        raise SystemExit(1)
+        return 1
+    return 0
 
 
 def cmd_import(a):
