@@ -121,7 +121,7 @@ def register(sub):
     s.set_defaults(func=cmd_predict)
 
     def _sim2real_eval(a):
-        from .sim2real import cmd_sim2real_eval
+        from .sim2real.cli import cmd_sim2real_eval
 
         cmd_sim2real_eval(a)
 

@@ -7,11 +7,31 @@ Undefined values (a class absent, ROC AUC with one class) are ``None`` in the JS
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 THRESHOLD = 0.5
+
+
+def jsonable(o):
+    """``o`` with numpy scalars/arrays, Paths and tuples turned into JSON types; non-finite floats
+    become None (one converter for every metrics file)."""
+    if isinstance(o, dict):
+        return {str(k): jsonable(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [jsonable(v) for v in o]
+    if isinstance(o, (np.integer,)):
+        return int(o)
+    if isinstance(o, (float, np.floating)):
+        f = float(o)
+        return f if math.isfinite(f) else None
+    if isinstance(o, np.ndarray):
+        return jsonable(o.tolist())
+    if isinstance(o, Path):
+        return str(o)
+    return o
 
 
 def _num(v):

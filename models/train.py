@@ -13,7 +13,6 @@ Security: scikit-learn model folders contain a joblib (pickle) file; :func:`eval
 from __future__ import annotations
 
 import json
-import math
 import sys
 import time
 from pathlib import Path
@@ -26,7 +25,7 @@ from faultgen.errors import FaultgenError, ParameterError
 from . import baselines
 from .artifacts import MODEL_NAMES, CNNModel, load_model, new_model
 from .data import SPLITS, default_channel, file_columns, load_manifest, manifest_fs, read_split, split_files
-from .metrics import THRESHOLD, evaluate_probabilities
+from .metrics import THRESHOLD, evaluate_probabilities, jsonable
 from .windows import WindowSpec, make_windows
 
 DEFAULT_WINDOW = 2048
@@ -38,23 +37,6 @@ def _log(progress):
     if not progress:
         return lambda *a: None
     return lambda msg: print(f"[faultgen train] {msg}", file=sys.stderr, flush=True)
-
-
-def _jsonable(o):
-    if isinstance(o, dict):
-        return {str(k): _jsonable(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_jsonable(v) for v in o]
-    if isinstance(o, (np.integer,)):
-        return int(o)
-    if isinstance(o, (float, np.floating)):
-        f = float(o)
-        return f if math.isfinite(f) else None
-    if isinstance(o, np.ndarray):
-        return _jsonable(o.tolist())
-    if isinstance(o, Path):
-        return str(o)
-    return o
 
 
 def _split_summary(w) -> dict:
@@ -215,7 +197,7 @@ def train(data_dir, model="all", out_dir="runs/default", seed: int = 0, epochs: 
         "cnn_settings": {k: v for k, v in cnn_kw.items() if k != "progress"} if "cnn" in names else None,
         "bins": edges, "models": results,
     }
-    metrics = _jsonable(metrics)
+    metrics = jsonable(metrics)
     (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2))
     write_report(out_dir, metrics, tables, cnn_history)
     log(f"wrote {out_dir / 'metrics.json'} and {out_dir / 'report.md'}")
@@ -249,7 +231,7 @@ def evaluate(model_path, data_dir, split: str = "test", channel: str | None = No
     out = {"model": m.name, "model_path": str(model_path), "data": str(data_dir), "split": split,
            "spec": m.spec.to_dict(), "counts": _split_summary(w), **res,
            "timing": {"inference_seconds": dt, "inference_windows_per_s": len(w) / dt if dt > 0 else None}}
-    return _jsonable(out)
+    return jsonable(out)
 
 
 def predict(model_path, parquet_file, channel: str | None = None) -> pd.DataFrame:

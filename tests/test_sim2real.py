@@ -3,7 +3,8 @@ real recordings (../shared/realdata) only for the importer check, skipped when a
 
 Fake real data (written with scipy.io.savemat, signals in g, index.csv as in the shared folder):
 ``97.mat`` healthy noise at 48 kHz, ``130.mat`` a clear outer-race impulse train at 12 kHz,
-``197.mat`` a weak one at 12 kHz, and an MFPT-like inner-race struct file (label -1).
+``197.mat`` a weak one at 12 kHz, ``105.mat`` a CWRU inner-race file (label -1, "other" in the
+binary task) and an MFPT-like inner-race struct file (label -1).
 """
 from __future__ import annotations
 
@@ -20,8 +21,9 @@ from faultgen.errors import FaultgenError
 from faultgen.physics.scenario import Scenario
 from faultgen.io.parquet import write_rows
 from faultgen.physics.simulate import simulate
-from models.sim2real import (DIAGNOSABLE, GROUPS, METRICS_FILE, PLOTS, REPORT_FILE, _batch,
-                             audit_rates, evaluate_real, harmonize_rates, import_realdata)
+from faultgen.realdata.folder import DIAGNOSABLE, GROUPS, import_realdata
+from models.sim2real import (METRICS_FILE, PLOTS, REPORT_FILE, audit_rates, evaluate_real, harmonize_rates,
+                             rows_to_batch)
 from models.windows import WindowSpec, make_windows
 
 FS_SIM = 20000.0
@@ -79,6 +81,11 @@ def fake_real(tmp_path_factory):
         _write_cwru(root / rel, num, x, 1796)
         rows.append(_index_row("CWRU", rel, 12000, x.size, 1796.0, "outer_race",
                                0.007 if num == 130 else 0.014, "drive_end", f"X{num}_DE_time"))
+    x105 = _impulses(12000.0, 1.5, 1796.0, 1.0, 4) * 0.5
+    rel = "cwru/12k_drive_end/inner_race/105.mat"
+    (root / rel).parent.mkdir(parents=True)
+    _write_cwru(root / rel, 105, x105, 1796)
+    rows.append(_index_row("CWRU", rel, 12000, x105.size, 1796.0, "inner_race", 0.007, "drive_end", "X105_DE_time"))
     gs = np.random.default_rng(3).normal(0.0, 0.5, 48828 * 2)
     scipy.io.savemat(str(root / "mfpt/InnerRaceFault_vload_1.mat"),
                      {"bearing": {"gs": gs[:, None], "sr": 48828.0, "load": 0.0, "rate": 25.0}})
@@ -132,7 +139,8 @@ def evaluated(sim_run, sim_dataset, fake_real, tmp_path_factory):
 # -- tests ---------------------------------------------------------------------------------------------
 def test_import_fake_realdata(fake_real):
     rows = {r["recording_id"]: r for r in import_realdata(fake_real)}
-    assert set(rows) == {"cwru-97-DE", "cwru-130-DE", "cwru-197-DE", "mfpt-InnerRaceFault_vload_1"}
+    assert set(rows) == {"cwru-97-DE", "cwru-130-DE", "cwru-197-DE", "cwru-105-DE", "mfpt-InnerRaceFault_vload_1"}
+    assert rows["cwru-105-DE"]["label"] == -1 and rows["cwru-105-DE"]["fault"] == "inner"
     assert rows["cwru-97-DE"]["fs"] == 48000.0 and rows["cwru-97-DE"]["label"] == 0
     assert rows["cwru-130-DE"]["fs"] == 12000.0 and rows["cwru-130-DE"]["label"] == 1
     assert rows["cwru-130-DE"]["file_number"] == 130 and rows["cwru-130-DE"]["channel"] == "DE"
@@ -160,13 +168,13 @@ def test_common_band_then_model_rate_audit(fake_real):
     assert by["cwru-97-DE"]["accel"].size == 18000
     assert by["mfpt-InnerRaceFault_vload_1"]["fs"] == 48828.0  # other source: its own rate
     spec = WindowSpec("accel", FS_SIM, WINDOW, WINDOW // 2)
-    w = make_windows(_batch(rows), spec)
+    w = make_windows(rows_to_batch(rows), spec)
     audit = {a["recording_id"]: a for a in audit_rates(rows, w, spec)}
     assert audit["cwru-97-DE"]["resample"] == "5/3" and audit["cwru-97-DE"]["fs_model"] == FS_SIM
     # a row whose rate is misdeclared (48 kHz samples passed off as the model's rate) is caught
     raw = import_realdata(fake_real)
     lying = [dict(r, fs=FS_SIM) if r["recording_id"] == "cwru-97-DE" else r for r in raw]
-    w_bad = make_windows(_batch(lying), spec)
+    w_bad = make_windows(rows_to_batch(lying), spec)
     with pytest.raises(FaultgenError, match="rate audit"):
         audit_rates(raw, w_bad, spec)
 
@@ -188,9 +196,10 @@ def test_evaluate_real_writes_report_and_groups(evaluated, sim_run):
                 assert np.sum(cm["confusion_matrix"]) == cm["n"]
                 assert cm["roc_auc"] is None or 0.0 <= cm["roc_auc"] <= 1.0
         assert r["groups"]["all_cwru_outer"]["recording"]["n"] == 3
-        assert set(r["per_recording"]) == {"cwru-97-DE", "cwru-130-DE", "cwru-197-DE",
+        assert set(r["per_recording"]) == {"cwru-97-DE", "cwru-130-DE", "cwru-197-DE", "cwru-105-DE",
                                            "mfpt-InnerRaceFault_vload_1"}
-        assert set(r["other"]) == {"mfpt-InnerRaceFault_vload_1"}  # reported, not scored
+        # inner race (CWRU and MFPT): reported, not scored in the healthy-vs-outer task
+        assert set(r["other"]) == {"mfpt-InnerRaceFault_vload_1", "cwru-105-DE"}
         audit = {a["recording_id"]: a for a in r["rate_audit"]}
         assert audit["cwru-97-DE"]["fs_file"] == 48000.0 and audit["cwru-97-DE"]["fs_common"] == 12000.0
         assert {a["fs_model"] for a in r["rate_audit"]} == {r["spec"]["fs"]}
@@ -203,7 +212,7 @@ def test_evaluate_real_writes_report_and_groups(evaluated, sim_run):
     assert ex["groups"]["diagnosable"]["recording"]["balanced_accuracy"] == 1.0
     roles = {r["recording_id"]: r["role"] for r in m["recordings"]}
     assert roles == {"cwru-97-DE": "healthy", "cwru-130-DE": "diagnosable", "cwru-197-DE": "197-200",
-                     "mfpt-InnerRaceFault_vload_1": "other"}
+                     "cwru-105-DE": "other", "mfpt-InnerRaceFault_vload_1": "other"}
     report = (out / REPORT_FILE).read_text()
     for png in PLOTS.values():
         assert (out / png).stat().st_size > 1000

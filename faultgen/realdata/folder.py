@@ -1,0 +1,189 @@
+"""Real recordings of a folder as faultgen rows, and the CWRU recording groups.
+
+* :func:`import_realdata` — every recording of a real-data folder: the files listed in its
+  ``index.csv`` (CWRU ``.mat`` on the faulty bearing's accelerometer, MFPT files), or, without an
+  index, every ``*.mat`` below it tried as CWRU then MFPT.
+* :func:`group_members` — the evaluation groups of the healthy-vs-outer task (healthy = CWRU
+  recordings labelled 0, i.e. 97):
+
+  * ``diagnosable``: CWRU 130–133 and 234–237 (outer race, 0.007 / 0.021 in) vs healthy;
+  * ``197-200``: CWRU 197–200 (0.014 in, which Smith & Randall 2015 found not diagnosable) vs healthy;
+  * ``all_cwru_outer``: every CWRU outer-race recording vs healthy;
+  * ``all_labelled``: every recording labelled 0/1 of every source (only when a non-CWRU one is);
+  * ``other``: recordings labelled -1 (CWRU inner race and ball, the MFPT inner-race file): no
+    score in the binary task.
+
+Nothing here depends on the models.
+"""
+from __future__ import annotations
+
+import csv
+import math
+import sys
+from pathlib import Path
+
+from faultgen.errors import FaultgenError
+
+from .importers import cwru_file_info, import_cwru, import_mfpt
+
+INDEX_FILE = "index.csv"
+
+#: CWRU outer-race recordings found diagnosable by classical methods (Smith & Randall 2015).
+DIAGNOSABLE = (130, 131, 132, 133, 234, 235, 236, 237)
+#: CWRU 0.014 in outer-race recordings found *not* diagnosable (kurtosis ~3, rms ~0.1 g).
+NOT_DIAGNOSABLE = (197, 198, 199, 200)
+GROUPS = ("diagnosable", "197-200", "all_cwru_outer")
+GROUP_TITLES = {
+    "diagnosable": "CWRU 130–133, 234–237 (outer) vs healthy",
+    "197-200": "CWRU 197–200 (outer, 0.014 in) vs healthy",
+    "all_cwru_outer": "all CWRU outer vs healthy",
+    "all_labelled": "every labelled real recording (all sources)",
+}
+IN = 0.0254
+
+
+# -- folder import ----------------------------------------------------------------------------------
+def _cwru_channel(faulty_bearing: str) -> str:
+    """The faulty bearing's accelerometer: FE for fan-end faults, DE otherwise (healthy included)."""
+    return "FE" if str(faulty_bearing).strip().lower() in ("fan_end", "fe") else "DE"
+
+
+def _float(v):
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        return None
+    return f if math.isfinite(f) else None
+
+
+def _finish_row(row: dict, dataset: str, path: Path, root: Path) -> dict:
+    row["dataset"] = dataset
+    row["path"] = str(path.relative_to(root)) if path.is_relative_to(root) else str(path)
+    row.setdefault("file_number", None)
+    fs_m = row.get("fault_size")
+    row["fault_size"] = float(fs_m) if _float(fs_m) is not None else float("nan")
+    row["fault_size_in"] = row["fault_size"] / IN if math.isfinite(row["fault_size"]) else float("nan")
+    return row
+
+
+def _import_cwru_file(path: Path, faulty_bearing: str = "", fs_hint=None) -> dict:
+    info = cwru_file_info(path)
+    table = info["table"]
+    if not faulty_bearing and table is not None:
+        faulty_bearing = table["faulty_bearing"]
+    ch = _cwru_channel(faulty_bearing)
+    if ch not in info["channels"]:
+        ch = "DE" if "DE" in info["channels"] else info["channels"][0]
+    fs = None if table is not None else fs_hint
+    return import_cwru(path, channel=ch, fs=fs)
+
+
+def _from_index(root: Path, index: Path) -> list[dict]:
+    with open(index, newline="") as f:
+        entries = list(csv.DictReader(f))
+    rows = []
+    for e in entries:
+        ds = (e.get("dataset") or "").strip().upper()
+        rel = (e.get("path") or "").strip()
+        if not rel:
+            raise FaultgenError(f"{index}: a row has no 'path'")
+        path = root / rel
+        fs_index = _float(e.get("fs_hz"))
+        if ds == "CWRU":
+            row = _import_cwru_file(path, e.get("faulty_bearing") or "", fs_index)
+        elif ds == "MFPT":
+            row = import_mfpt(path)
+        else:
+            raise FaultgenError(f"{index}: dataset {ds!r} of {rel} is not CWRU or MFPT")
+        if fs_index is not None and abs(row["fs"] - fs_index) > 1e-6 * fs_index:
+            raise FaultgenError(f"{path}: imported at {row['fs']:g} Hz but {index.name} says "
+                                f"{fs_index:g} Hz; refusing to mix sampling rates unknowingly")
+        rows.append(_finish_row(row, ds.lower(), path, root))
+    return rows
+
+
+def _from_scan(root: Path) -> list[dict]:
+    rows = []
+    for path in sorted(root.rglob("*.mat")):
+        try:
+            row, ds = _import_cwru_file(path), "cwru"
+        except FaultgenError:
+            try:
+                row, ds = import_mfpt(path), "mfpt"
+            except FaultgenError as e:
+                print(f"[faultgen realdata] skipping {path}: {e}", file=sys.stderr)
+                continue
+        rows.append(_finish_row(row, ds, path, root))
+    return rows
+
+
+def import_realdata(realdata_dir) -> list[dict]:
+    """Every real recording of ``realdata_dir`` as a faultgen row (see :mod:`faultgen.realdata.importers`).
+
+    With ``realdata_dir/index.csv`` (columns ``dataset``, ``path``, ``fs_hz``, ``faulty_bearing``,
+    … as in the shared folder) its files are imported: CWRU with :func:`import_cwru` on the faulty
+    bearing's accelerometer (``DE``; ``FE`` for fan-end faults; ``DE`` for healthy records), MFPT
+    with :func:`import_mfpt`; the imported rate must equal the index's ``fs_hz``.  Without an index
+    every ``*.mat`` below the folder is tried as CWRU, then as MFPT (unreadable files are skipped
+    with a note on stderr).
+
+    Each row keeps the importer's columns (``accel`` in m/s^2, ``fs``, ``rpm``, ``bpfo_hz``,
+    ``label`` 0 healthy / 1 outer / -1 other, ``file_number``, ``fault_size`` [m] …) plus
+    ``dataset`` ('cwru' / 'mfpt'), ``path`` (relative to the folder) and ``fault_size_in``.
+    """
+    root = Path(realdata_dir)
+    if not root.is_dir():
+        raise FaultgenError(f"real-data folder {root} does not exist")
+    index = root / INDEX_FILE
+    rows = _from_index(root, index) if index.is_file() else _from_scan(root)
+    if not rows:
+        raise FaultgenError(f"no real recordings found in {root} (no {INDEX_FILE} and no readable .mat)")
+    ids = [r["recording_id"] for r in rows]
+    dup = sorted({i for i in ids if ids.count(i) > 1})
+    if dup:
+        raise FaultgenError(f"real recordings {dup} occur twice in {root}")
+    return rows
+
+
+# -- groups -------------------------------------------------------------------------------------------
+def cwru_number(row) -> int | None:
+    """CWRU file number of a row (None for other sources or an unknown number)."""
+    if row.get("dataset", row.get("source")) != "cwru":
+        return None
+    n = row.get("file_number")
+    return None if n is None or (isinstance(n, float) and not math.isfinite(n)) else int(n)
+
+
+def group_members(rows) -> dict[str, dict[str, list[str]]]:
+    """Group -> {"outer": [recording ids], "healthy": [recording ids]} (see module doc); plus
+    ``all_labelled`` when non-CWRU rows are labelled 0/1, and ``other`` (label -1, no healthy)."""
+    cwru = [r for r in rows if r.get("dataset", r.get("source")) == "cwru"]
+    healthy = [r["recording_id"] for r in cwru if int(r["label"]) == 0]
+    outer = [r for r in cwru if int(r["label"]) == 1]
+    g = {
+        "diagnosable": {"outer": [r["recording_id"] for r in outer if cwru_number(r) in DIAGNOSABLE],
+                        "healthy": list(healthy)},
+        "197-200": {"outer": [r["recording_id"] for r in outer if cwru_number(r) in NOT_DIAGNOSABLE],
+                    "healthy": list(healthy)},
+        "all_cwru_outer": {"outer": [r["recording_id"] for r in outer], "healthy": list(healthy)},
+    }
+    if any(r.get("dataset", r.get("source")) != "cwru" and int(r["label"]) in (0, 1) for r in rows):
+        g["all_labelled"] = {"outer": [r["recording_id"] for r in rows if int(r["label"]) == 1],
+                             "healthy": [r["recording_id"] for r in rows if int(r["label"]) == 0]}
+    g["other"] = {"outer": [], "healthy": [],
+                  "members": [r["recording_id"] for r in rows if int(r["label"]) not in (0, 1)]}
+    return g
+
+
+def recording_role(rid: str, groups: dict) -> str:
+    """Where a recording sits in :func:`group_members`' groups (one word for tables and plots)."""
+    for name in ("diagnosable", "197-200"):
+        if rid in groups[name]["outer"]:
+            return name
+    if rid in groups["all_cwru_outer"]["outer"]:
+        return "cwru_outer_other"
+    if rid in groups["all_cwru_outer"]["healthy"]:
+        return "healthy"
+    if rid in groups["other"]["members"]:
+        return "other"
+    return "labelled_other_source"

@@ -1,0 +1,253 @@
+"""Evaluate the saved models of a training run (and the untrained expert baseline) on real rows.
+
+:func:`evaluate_real` imports the real recordings (:func:`faultgen.realdata.folder.import_realdata`),
+brings them to a common band per source and to each model's rate (:mod:`models.sim2real.rates`),
+scores every model per window and per recording (mean window probability, threshold 0.5) in the
+groups of :func:`faultgen.realdata.folder.group_members`, and writes ``real_metrics.json``,
+``real_report.md`` (:mod:`models.sim2real.report`) and PNG plots (:mod:`models.sim2real.plots`).
+
+Expert baseline (no training)
+-----------------------------
+``expert``: :class:`faultgen.analysis.kurtogram.EnvelopeBaseline` with the fixed
+:data:`faultgen.analysis.kurtogram.PHYSICS_THRESHOLD` (kurtogram band, squared envelope spectrum, BPFO
+harmonics over background > 5) on windows of ``expert_window_s`` = 1 s (the record length the
+threshold was calibrated for) at the common rate, hop half a window; per recording the mean window
+probability, as for the models.
+"""
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from faultgen.errors import FaultgenError
+from faultgen.realdata.folder import group_members, import_realdata, recording_role
+
+from ..artifacts import CONFIG_FILE, MODEL_NAMES, EnvelopeModel, load_model
+from ..metrics import THRESHOLD, classification_metrics, jsonable
+from ..windows import WindowSpec, make_windows
+from .plots import PLOTS, plot_envelope_spectra, plot_per_recording, plot_score_distributions
+from .rates import audit_rates, harmonize_rates, rows_to_batch
+from .report import REPORT_FILE, write_real_report
+
+METRICS_FILE = "real_metrics.json"
+EXPERT = "expert"
+#: Window of the expert baseline [s] (PHYSICS_THRESHOLD is calibrated on 1–10 s records).
+EXPERT_WINDOW_S = 1.0
+
+
+# -- evaluation -----------------------------------------------------------------------------------------
+def saved_models(run_dir: Path, names) -> list[str]:
+    """Names of the saved models of a run (``names=None``: every folder with a config.json)."""
+    if names is None:
+        found = [n for n in MODEL_NAMES if (run_dir / n / CONFIG_FILE).is_file()]
+        extra = sorted(p.name for p in run_dir.iterdir() if p.is_dir() and (p / CONFIG_FILE).is_file()
+                       and p.name not in MODEL_NAMES) if run_dir.is_dir() else []
+        return found + extra
+    names = [names] if isinstance(names, str) else list(names)
+    missing = [n for n in names if not (run_dir / n / CONFIG_FILE).is_file()]
+    if missing:
+        raise FaultgenError(f"no saved model {missing} under {run_dir} (expected {run_dir}/<model>/config.json)")
+    return names
+
+
+def expert_model(fs: float, window_s: float = EXPERT_WINDOW_S, shortest: int | None = None) -> EnvelopeModel:
+    """The untrained expert baseline: :class:`EnvelopeBaseline` with ``PHYSICS_THRESHOLD`` on windows
+    of ``window_s`` (shortened to the shortest record, ``shortest`` samples at ``fs``) at ``fs``."""
+    from faultgen.analysis.kurtogram import PHYSICS_THRESHOLD
+
+    window = max(128, int(round(window_s * fs)))
+    if shortest is not None:
+        window = max(128, min(window, int(shortest)))
+    spec = WindowSpec("accel", float(fs), window, max(1, window // 2))
+    m = EnvelopeModel(EXPERT, spec)
+    m.est.threshold = PHYSICS_THRESHOLD
+    m.est.threshold_ = PHYSICS_THRESHOLD
+    m.info = {"threshold": PHYSICS_THRESHOLD, "fitted_on": "nothing (fixed physics threshold)"}
+    return m
+
+
+def _group_metrics(w_ids, w_y, w_p, rec: pd.DataFrame, members: dict) -> dict | None:
+    ids = set(members["outer"]) | set(members["healthy"])
+    if not ids:
+        return None
+    wm = np.isin(w_ids, list(ids))
+    rm = rec["recording_id"].isin(ids).to_numpy()
+    return {"outer": list(members["outer"]), "healthy": list(members["healthy"]),
+            "window": classification_metrics(w_y[wm], w_p[wm]),
+            "recording": classification_metrics(rec["label"].to_numpy()[rm], rec["p_defect"].to_numpy()[rm])}
+
+
+def _evaluate_one(name, model, rows, groups, cache) -> tuple[dict, dict]:
+    spec = model.spec
+    if spec not in cache:
+        w = make_windows(rows_to_batch(rows), spec, require_labels=False)
+        cache[spec] = (w, audit_rates(rows, w, spec))
+    w, audit = cache[spec]
+    p = np.asarray(model.predict_proba(w), dtype=float)
+    if p.shape != (len(w),):
+        raise FaultgenError(f"model {name!r} returned {p.shape} probabilities for {len(w)} windows")
+    df = pd.DataFrame({"recording_id": w.recording_id.astype(str), "p": p})
+    g = df.groupby("recording_id", sort=False)["p"]
+    rec = pd.DataFrame({"p_defect": g.mean(), "n_windows": g.size(),
+                        "frac_windows_outer": g.apply(lambda s: float(np.mean(s > THRESHOLD)))}).reset_index()
+    labels = {r["recording_id"]: int(r["label"]) for r in rows}
+    rec["label"] = rec["recording_id"].map(labels).astype(int)
+    res = {"kind": model.kind if name != EXPERT else "physics (untrained)",
+           "spec": spec.to_dict(), "evaluated_channel": "accel",
+           "trained_channel": spec.channel if name != EXPERT else None,
+           "threshold": getattr(getattr(model, "est", None), "threshold_", None),
+           "groups": {}, "rate_audit": audit}
+    for gname, members in groups.items():
+        if gname == "other":
+            continue
+        gm = _group_metrics(w.recording_id.astype(str), w.label, p, rec, members)
+        if gm is not None:
+            res["groups"][gname] = gm
+    others = set(groups["other"]["members"])
+    res["other"] = {r.recording_id: {"p_defect": float(r.p_defect), "frac_windows_outer": float(r.frac_windows_outer),
+                                     "n_windows": int(r.n_windows)}
+                    for r in rec.itertuples() if r.recording_id in others}
+    res["per_recording"] = {r.recording_id: {"p_defect": float(r.p_defect), "n_windows": int(r.n_windows),
+                                             "frac_windows_outer": float(r.frac_windows_outer),
+                                             "prediction": "outer" if r.p_defect > THRESHOLD else "healthy"}
+                            for r in rec.itertuples()}
+    windows_out = {"recording_id": w.recording_id.astype(str), "label": w.label, "p": p}
+    return res, windows_out
+
+
+def _record_scores(rows) -> dict:
+    """Whole-record envelope score (expert statistic on the full harmonised record) and kurtosis."""
+    from faultgen.analysis.features import time_features
+    from faultgen.analysis.kurtogram import envelope_bpfo_score
+
+    out = {}
+    for r in rows:
+        x = np.asarray(r["accel"], dtype=np.float64)
+        try:
+            s = float(envelope_bpfo_score(x, float(r["fs"]), float(r["bpfo_hz"])))
+        except Exception as e:  # noqa: BLE001 - a diagnostic column, never fatal
+            print(f"[faultgen sim2real] envelope score of {r['recording_id']}: {e}", file=sys.stderr)
+            s = None
+        tf = time_features(x)
+        out[r["recording_id"]] = {"envelope_score": s, "kurtosis": float(np.ravel(tf["kurtosis"])[0]),
+                                  "rms_g": float(np.sqrt(np.mean(x * x))) / 9.80665}
+    return out
+
+
+def evaluate_real(run_dir, realdata_dir, out_dir=None, models=None, dataset_dir=None,
+                  common_fs="min", expert: bool = True, expert_window_s: float = EXPERT_WINDOW_S,
+                  rows: list[dict] | None = None, progress: bool = False) -> dict:
+    """Evaluate the saved models of ``run_dir`` (and the untrained expert baseline) on real data.
+
+    ``run_dir``: a training run (``run_dir/<model>/config.json``); ``models``: names to use
+    (default: every saved one of cnn, logreg, forest, gboost, envelope, …).  ``realdata_dir``: see
+    :func:`import_realdata` (or pass ``rows`` already imported).  The real ``accel`` channel is fed
+    to each model whatever channel it was trained on; rates: see the module doc (``common_fs``:
+    ``'min'`` per source, a rate, or None).  ``dataset_dir``: optional training dataset whose test
+    split gives a synthetic healthy and outer recording for the envelope-spectrum plot.
+
+    Writes ``out_dir`` (default ``run_dir/real_eval``) ``/real_metrics.json``, ``/real_report.md``
+    and PNGs; returns the metrics dict: ``recordings`` (per-recording metadata, group, whole-record
+    envelope score), ``groups`` (members), ``models`` -> name -> ``groups`` -> group ->
+    ``window``/``recording`` metrics, ``per_recording`` p_defect, ``other`` (label -1 rows) and
+    ``rate_audit``.  Only for trusted run folders (joblib = pickle).
+    """
+    log = (lambda msg: print(f"[faultgen sim2real] {msg}", file=sys.stderr, flush=True)) if progress else (lambda m: None)
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        raise FaultgenError(f"run folder {run_dir} does not exist (train first: faultgen train --out {run_dir})")
+    names = saved_models(run_dir, models)
+    if not names and not expert:
+        raise FaultgenError(f"no saved models under {run_dir}")
+    out_dir = Path(out_dir) if out_dir is not None else run_dir / "real_eval"
+    if rows is None:
+        rows = import_realdata(realdata_dir)
+    log(f"{len(rows)} real recordings; models: {', '.join(names) or 'none'}")
+    hrows = harmonize_rates(rows, common_fs)
+    groups = group_members(hrows)
+    recscore = _record_scores(hrows)
+
+    results, win_tables, cache = {}, {}, {}
+    for name in names:
+        m = load_model(run_dir / name)
+        log(f"{name}: {m.spec.window} samples at {m.spec.fs:g} Hz (trained on {m.spec.channel!r})")
+        results[name], win_tables[name] = _evaluate_one(name, m, hrows, groups, cache)
+    if expert:
+        fs_e = min(float(r["fs"]) for r in hrows if r.get("dataset") == "cwru") \
+            if any(r.get("dataset") == "cwru" for r in hrows) else min(float(r["fs"]) for r in hrows)
+        shortest = min(int(np.ceil(np.asarray(r["accel"]).size * fs_e / float(r["fs"]))) - 1 for r in hrows)
+        em = expert_model(fs_e, expert_window_s, shortest)
+        log(f"{EXPERT}: {em.spec.window} samples at {em.spec.fs:g} Hz, threshold {em.est.threshold_:g}")
+        results[EXPERT], win_tables[EXPERT] = _evaluate_one(EXPERT, em, hrows, groups, cache)
+
+    recordings = []
+    for r in hrows:
+        rid = r["recording_id"]
+        recordings.append({
+            "recording_id": rid, "dataset": r.get("dataset"), "path": r.get("path"),
+            "file_number": r.get("file_number"), "label": int(r["label"]), "fault": r.get("fault"),
+            "fault_size_in": r.get("fault_size_in"), "load_hp": r.get("load_hp"), "rpm": r.get("rpm"),
+            "bpfo_hz": r.get("bpfo_hz"), "fs_file": r["fs_file"], "fs_common": float(r["fs"]),
+            "duration_s": float(np.asarray(r["accel"]).size / float(r["fs"])),
+            "channel": r.get("channel"), "role": recording_role(rid, groups), **recscore[rid]})
+    metrics = {
+        "run_dir": str(run_dir), "realdata_dir": None if realdata_dir is None else str(realdata_dir),
+        "dataset_dir": None if dataset_dir is None else str(dataset_dir),
+        "threshold": THRESHOLD,
+        "aggregation": "per recording = mean of window probabilities",
+        "preprocessing": {
+            "common_fs": common_fs,
+            "fs_common_by_source": {src: sorted({float(r["fs"]) for r in hrows if r.get("dataset") == src})
+                                    for src in sorted({r.get("dataset") for r in hrows})},
+            "note": "rows of one source are resampled to one common rate first (common analog band), "
+                    "then by models.windows to each model's rate; rate_audit lists both steps",
+        },
+        "expert": {"method": "EnvelopeBaseline(threshold=PHYSICS_THRESHOLD)",
+                   "window_s": expert_window_s} if expert else None,
+        "groups": {k: v for k, v in groups.items()},
+        "recordings": recordings,
+        "models": results,
+    }
+    metrics = jsonable(metrics)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / METRICS_FILE).write_text(json.dumps(metrics, indent=2))
+    plots = {}
+    plots["scores"] = plot_score_distributions(metrics, win_tables, out_dir / PLOTS["scores"])
+    plots["table"] = plot_per_recording(metrics, out_dir / PLOTS["table"])
+    synth = _synthetic_examples(dataset_dir, log) if dataset_dir is not None else []
+    plots["spectra"] = plot_envelope_spectra(hrows, groups, synth, out_dir / PLOTS["spectra"])
+    write_real_report(out_dir, metrics, plots)
+    log(f"wrote {out_dir / METRICS_FILE} and {out_dir / REPORT_FILE}")
+    return metrics
+
+
+# -- synthetic examples ---------------------------------------------------------------------------------
+def _synthetic_examples(dataset_dir, log) -> list[dict]:
+    """One healthy and one outer row of the dataset's test split (channel accel if present, else ay)."""
+    from ..data import file_columns, read_split, split_files
+
+    try:
+        cols = file_columns(split_files(dataset_dir, "test")[0])
+        ch = "accel" if "accel" in cols else "ay" if "ay" in cols else None
+        if ch is None:
+            log(f"{dataset_dir}: no accel/ay channel; no synthetic spectra")
+            return []
+        b = read_split(dataset_dir, "test", ch)
+    except FaultgenError as e:
+        log(f"synthetic examples skipped: {e}")
+        return []
+    out = []
+    for label, title in ((1, "outer"), (0, "healthy")):
+        idx = np.flatnonzero(b.meta["label"].to_numpy() == label)
+        if len(idx):
+            row = b.meta.iloc[idx[0]].to_dict()
+            out.append({"title": f"synthetic {title} ({row['recording_id']}, {ch})", "x": b.signals[idx[0]],
+                        "fs": float(row["fs"]), "bpfo_hz": float(row["bpfo_hz"]), "label": label})
+    return out
+
+
+
