@@ -1,16 +1,18 @@
 """Trained models on windows, their folders on disk, and :func:`load_model`.
 
-Every model folder holds ``config.json`` with ``kind`` (``cnn`` / ``sklearn`` / ``envelope``),
-``name`` (``cnn``, ``logreg``, ``forest``, ``gboost``, ``envelope``) and ``spec`` (channel, fs,
-window, hop: what the model's windows are made of), plus
+Every model folder holds ``config.json`` with ``kind`` (``cnn`` / ``sklearn`` / ``diagnoser``),
+``name`` (``cnn``, ``logreg``, ``forest``, ``gboost``, ``envelope``), ``classes`` (the class list,
+in the order of the ``p_<class>`` columns) and ``spec`` (channel, fs, window, hop: what the
+model's windows are made of), plus
 
 * ``cnn``: ``model.pt`` — the torch state dict, read with ``torch.load(weights_only=True)``;
-* ``sklearn``: ``model.joblib`` — the fitted scikit-learn Pipeline.  **joblib files are pickles:
-  loading one can run arbitrary code.  Load only model folders you trust.**
-* ``envelope``: nothing else (the fitted threshold is in ``config.json``).
+* ``sklearn``: ``model.joblib`` — the fitted scikit-learn Pipeline (see :data:`TRUST_NOTE`);
+* ``diagnoser``: nothing else (the fitted thresholds are in ``config.json``).
 
-All wrappers give ``predict_proba(windows) -> p_outer`` per window of a
-:class:`models.windows.Windows`.
+All wrappers give ``predict_proba(windows) -> [n_windows, n_classes]`` (columns in ``classes``
+order) for a :class:`models.windows.Windows`; the estimators inside are scikit-learn compatible
+(:class:`models.cnn.CNNClassifier`, :class:`models.diagnoser.ClassicalDiagnoser`, the pipelines of
+:mod:`models.baselines`) and are trained on class names.
 """
 from __future__ import annotations
 
@@ -25,17 +27,30 @@ from faultgen.errors import FaultgenError
 from faultgen.io.parquet import read_json
 
 from . import baselines
+from .classes import DEFAULT_CLASSES, check_classes
 from .windows import WindowSpec
 
 CONFIG_FILE = "config.json"
 JOBLIB_FILE = "model.joblib"
-FORMAT_VERSION = 1
+#: 2: multi-class (``classes`` in the config, estimators trained on class names).
+FORMAT_VERSION = 2
 
 #: Every model :func:`models.train.train` knows, in training order of ``model='all'``.
 MODEL_NAMES = ("envelope", "logreg", "forest", "gboost", "cnn")
 
-TRUST_NOTE = ("scikit-learn models are joblib (pickle) files: loading one can run code from it, "
-              "so load only model folders you trust")
+#: The one trust note (CLI help, reports and configs quote it).
+TRUST_NOTE = ("Security: scikit-learn models (logreg, forest, gboost) are stored as joblib files, which are "
+              "pickles - loading one can execute code from it. Only load model folders you trust. CNN weights "
+              "are read with torch.load(weights_only=True); the envelope diagnoser is plain JSON.")
+
+
+def reorder_columns(P, est_classes, classes) -> np.ndarray:
+    """Probability columns of an estimator (``est_classes`` order) in ``classes`` order."""
+    est = [str(c) for c in np.asarray(est_classes).tolist()]
+    missing = [c for c in classes if c not in est]
+    if missing or len(est) != len(classes):
+        raise FaultgenError(f"the estimator's classes {est} do not match the model's classes {list(classes)}")
+    return np.asarray(P, dtype=float)[:, [est.index(c) for c in classes]]
 
 
 class TrainedModel(ABC):
@@ -43,26 +58,38 @@ class TrainedModel(ABC):
 
     kind = None
 
-    def __init__(self, name: str, spec: WindowSpec):
+    def __init__(self, name: str, spec: WindowSpec, classes=DEFAULT_CLASSES):
         self.name = name
         self.spec = spec
+        self.classes = check_classes(classes)
         self.info = {}  # training details for config.json / the report
         self.train_seconds = None
 
     def base_config(self) -> dict:
         # the spec also flat (channel, fs, window, hop) for readers that only want those
         return {"kind": self.kind, "name": self.name, "format_version": FORMAT_VERSION,
-                "spec": self.spec.to_dict(), **self.spec.to_dict(), "info": self.info,
-                "train_seconds": self.train_seconds}
+                "classes": list(self.classes), "spec": self.spec.to_dict(), **self.spec.to_dict(),
+                "info": self.info, "train_seconds": self.train_seconds}
 
     def _check_windows(self, windows):
         if windows.spec.window != self.spec.window or windows.spec.fs != self.spec.fs:
             raise FaultgenError(f"windows ({windows.spec.window} samples at {windows.spec.fs:g} Hz) do not "
                                 f"match model {self.name!r} ({self.spec.window} at {self.spec.fs:g} Hz)")
 
+    def _check_train(self, train):
+        if tuple(train.classes) != self.classes:
+            raise FaultgenError(f"training windows have classes {list(train.classes)}, the model {list(self.classes)}")
+        present = set(np.unique(train.label[train.label >= 0]).tolist())
+        missing = [c for k, c in enumerate(self.classes) if k not in present]
+        if missing:
+            raise FaultgenError(f"the train split has no recordings of class(es) {missing} "
+                                f"(classes {list(self.classes)})")
+        keep = train.label >= 0
+        return keep, train.class_names()[keep].astype(str)
+
     @abstractmethod
     def predict_proba(self, windows) -> np.ndarray:
-        """P(outer-race defect) per window."""
+        """[n_windows, n_classes] class probabilities (``classes`` order)."""
 
     @abstractmethod
     def fit(self, train, val=None, **kw):
@@ -79,52 +106,37 @@ class FeatureModel(TrainedModel):
 
     kind = "sklearn"
 
-    def __init__(self, name, spec, n_harmonics: int = baselines.N_HARMONICS):
+    def __init__(self, name, spec, classes=DEFAULT_CLASSES, n_harmonics: int = baselines.N_HARMONICS):
         if name not in baselines.FEATURE_MODELS:
             raise FaultgenError(f"unknown feature model {name!r}; expected one of {baselines.FEATURE_MODELS}")
-        super().__init__(name, spec)
+        super().__init__(name, spec, classes)
         self.n_harmonics = int(n_harmonics)
         self.pipeline = None
         self.feature_names = None
 
-    def fit(self, train, val=None, seed: int = 0, n_jobs: int | None = None, **_):
-        from sklearn.metrics import balanced_accuracy_score, log_loss
+    def features(self, windows):
+        return baselines.window_features(windows, self.n_harmonics, self.classes)
 
-        Xtr, names = baselines.window_features(train, self.n_harmonics)
+    def fit(self, train, val=None, seed: int = 0, n_jobs: int | None = None, **_):
+        keep, ytr = self._check_train(train)
+        Xtr, names = self.features(train)
+        Xva = yva = None
+        if val is not None and len(val) > 0:
+            kv = val.label >= 0
+            Xva, yva = self.features(val)[0][kv], val.class_names()[kv].astype(str)
         t0 = time.perf_counter()
-        has_val = val is not None and len(val) > 0 and len(np.unique(val.label)) == 2
-        if has_val:
-            Xva, _ = baselines.window_features(val, self.n_harmonics)
-        best, selection = None, []
-        for params in baselines.PARAM_GRIDS[self.name]:
-            pipe = baselines.make_pipeline(self.name, seed, n_jobs=n_jobs).set_params(**params)
-            pipe.fit(Xtr, train.label)
-            entry = {"params": {k.split("__", 1)[1]: v for k, v in params.items()}}
-            if has_val:
-                p = pipe.predict_proba(Xva)[:, 1]
-                entry["val_log_loss"] = float(log_loss(val.label, p, labels=[0, 1]))
-                entry["val_balanced_accuracy"] = float(balanced_accuracy_score(val.label, p > 0.5))
-                score = entry["val_log_loss"]
-            else:
-                score = 0.0
-            selection.append(entry)
-            if best is None or score < best[0] - 1e-12:
-                best = (score, pipe, entry["params"])
-            if not has_val:
-                break
+        self.pipeline, sel = baselines.select_and_fit(self.name, Xtr[keep], ytr, Xva, yva, seed, n_jobs)
         self.train_seconds = time.perf_counter() - t0
-        self.pipeline = best[1]
         self.feature_names = names
-        self.info = {"selected_params": best[2], "selection": selection, "seed": int(seed),
-                     "n_harmonics": self.n_harmonics, "selected_on": "validation log loss" if has_val else "default"}
+        self.info = {**sel, "seed": int(seed), "n_harmonics": self.n_harmonics}
         return self
 
     def predict_proba(self, windows) -> np.ndarray:
         self._check_windows(windows)
-        X, names = baselines.window_features(windows, self.n_harmonics)
+        X, names = self.features(windows)
         if names != self.feature_names:
             raise FaultgenError(f"feature names {names} differ from the model's {self.feature_names}")
-        return self.pipeline.predict_proba(X)[:, 1]
+        return reorder_columns(self.pipeline.predict_proba(X), self.pipeline.classes_, self.classes)
 
     def save(self, directory) -> Path:
         import joblib
@@ -141,11 +153,12 @@ class FeatureModel(TrainedModel):
 
     @classmethod
     def _load(cls, d: Path, cfg: dict) -> "FeatureModel":
-        """Unpickles ``model.joblib`` — only for trusted folders (see module doc)."""
+        """Unpickles ``model.joblib`` — only for trusted folders (:data:`TRUST_NOTE`)."""
         import joblib
         from sklearn.pipeline import Pipeline
 
-        m = cls(cfg["name"], WindowSpec.from_dict(cfg["spec"]), int(cfg.get("n_harmonics", baselines.N_HARMONICS)))
+        m = cls(cfg["name"], WindowSpec.from_dict(cfg["spec"]), cfg["classes"],
+                int(cfg.get("n_harmonics", baselines.N_HARMONICS)))
         path = d / JOBLIB_FILE
         if not path.is_file():
             raise FaultgenError(f"{path} not found: the scikit-learn model file is missing")
@@ -159,56 +172,74 @@ class FeatureModel(TrainedModel):
         if not isinstance(names, list) or getattr(pipe, "n_features_in_", None) != len(names):
             raise FaultgenError(f"{path} expects {getattr(pipe, 'n_features_in_', '?')} features but "
                                 f"{CONFIG_FILE} lists {names!r}")
-        if list(getattr(pipe, "classes_", [])) != [0, 1]:
-            raise FaultgenError(f"{path} was not trained on labels 0/1")
+        if sorted(str(c) for c in getattr(pipe, "classes_", [])) != sorted(m.classes):
+            raise FaultgenError(f"{path} was trained on classes {list(getattr(pipe, 'classes_', []))}, "
+                                f"{CONFIG_FILE} lists {list(m.classes)}")
         m.pipeline, m.feature_names = pipe, names
         m.info = cfg.get("info") or {}
         m.train_seconds = cfg.get("train_seconds")
         return m
 
 
-# -- envelope baseline ---------------------------------------------------------------------------------
-class EnvelopeModel(TrainedModel):
-    """:class:`faultgen.analysis.kurtogram.EnvelopeBaseline` on each raw window; threshold fitted on train."""
+# -- classical diagnoser ---------------------------------------------------------------------------
+class DiagnoserModel(TrainedModel):
+    """:class:`models.diagnoser.ClassicalDiagnoser` on each raw window; thresholds fitted on train."""
 
-    kind = "envelope"
+    kind = "diagnoser"
     PARAMS = ("n_harmonics", "tol", "nlevel", "temperature")
 
-    def __init__(self, name, spec, **params):
-        super().__init__(name, spec)
-        self.est = baselines.make_envelope(**params)
+    def __init__(self, name, spec, classes=DEFAULT_CLASSES, **params):
+        from .diagnoser import ClassicalDiagnoser
+
+        super().__init__(name, spec, classes)
+        self.est = ClassicalDiagnoser(fs=float(spec.fs), **params)
 
     @staticmethod
-    def _bpfo(windows):
-        return windows.rpm / 60.0 * windows.bpfo_order
+    def packed(windows):
+        from .diagnoser import pack
+
+        return pack(windows.X, windows.rpm, windows.freqs_hz())
 
     def fit(self, train, val=None, **_):
+        keep, y = self._check_train(train)
         t0 = time.perf_counter()
-        self.est.fit(train.X, train.label, fs=train.fs, bpfo=self._bpfo(train))
+        self.est.fit(self.packed(train)[keep], y)
         self.train_seconds = time.perf_counter() - t0
-        self.info = {"threshold": self.est.threshold_, "fitted_on": "train split (max balanced accuracy)"}
+        self.info = {"thresholds": dict(self.est.thresholds_),
+                     "fitted_on": "train split (per family: max balanced accuracy vs the other classes)"}
+        return self
+
+    def fixed(self, thresholds: dict) -> "DiagnoserModel":
+        """Use fixed ``thresholds`` (no training), e.g. the physics threshold of the expert baseline."""
+        self.est.set_fixed(list(self.classes), thresholds)
+        self.info = {"thresholds": dict(self.est.thresholds_), "fitted_on": "nothing (fixed thresholds)"}
         return self
 
     def predict_proba(self, windows) -> np.ndarray:
         self._check_windows(windows)
-        return self.est.predict_proba(windows.X, fs=windows.fs, bpfo=self._bpfo(windows))[:, 1]
+        return reorder_columns(self.est.predict_proba(self.packed(windows)), self.est.classes_, self.classes)
 
     def save(self, directory) -> Path:
         d = Path(directory)
         d.mkdir(parents=True, exist_ok=True)
         cfg = self.base_config()
-        cfg.update({"params": {k: getattr(self.est, k) for k in self.PARAMS}, "threshold": self.est.threshold_})
+        cfg.update({"params": {k: getattr(self.est, k) for k in self.PARAMS},
+                    "thresholds": dict(self.est.thresholds_)})
         (d / CONFIG_FILE).write_text(json.dumps(cfg, indent=2))
         return d
 
     @classmethod
-    def _load(cls, d: Path, cfg: dict) -> "EnvelopeModel":
-        thr = cfg.get("threshold")
-        if not isinstance(thr, (int, float)) or not np.isfinite(thr) or thr <= 0:
-            raise FaultgenError(f"{d / CONFIG_FILE}: threshold {thr!r} must be a positive number")
+    def _load(cls, d: Path, cfg: dict) -> "DiagnoserModel":
+        thr = cfg.get("thresholds")
+        if not isinstance(thr, dict) or not all(isinstance(v, (int, float)) and np.isfinite(v) and v > 0
+                                                for v in thr.values()):
+            raise FaultgenError(f"{d / CONFIG_FILE}: thresholds {thr!r} must map families to positive numbers")
         params = {k: v for k, v in (cfg.get("params") or {}).items() if k in cls.PARAMS}
-        m = cls(cfg["name"], WindowSpec.from_dict(cfg["spec"]), **params)
-        m.est.threshold_ = float(thr)
+        m = cls(cfg["name"], WindowSpec.from_dict(cfg["spec"]), cfg["classes"], **params)
+        try:
+            m.est.set_fixed(list(m.classes), thr)
+        except ValueError as e:
+            raise FaultgenError(f"{d / CONFIG_FILE}: {e}") from None
         m.info = cfg.get("info") or {}
         m.train_seconds = cfg.get("train_seconds")
         return m
@@ -220,23 +251,27 @@ class CNNModel(TrainedModel):
 
     kind = "cnn"
 
-    def __init__(self, name, spec, **params):
+    def __init__(self, name, spec, classes=DEFAULT_CLASSES, **params):
         from .cnn import CNNClassifier
 
-        super().__init__(name, spec)
+        super().__init__(name, spec, classes)
         params = dict(params)
         params.setdefault("window", spec.window)
+        if params["window"] != spec.window:
+            raise FaultgenError(f"CNN window {params['window']} differs from the data window {spec.window}")
         self.clf = CNNClassifier(channels=1, **params)
-        if self.clf.window != spec.window:
-            raise FaultgenError(f"CNN window {self.clf.window} differs from the data window {spec.window}")
 
     def fit(self, train, val=None, **_):
-        has_val = val is not None and len(val) > 0
-        self.clf.fit(train.X, train.label, val.X if has_val else None, val.label if has_val else None)
+        keep, y = self._check_train(train)
+        Xv = yv = None
+        if val is not None and len(val) > 0 and np.any(val.label >= 0):
+            kv = val.label >= 0
+            Xv, yv = val.X[kv], val.class_names()[kv].astype(str)
+        self.clf.fit(train.X[keep], y, Xv, yv)
         self.train_seconds = self.clf.fit_seconds_
         self.info = {"params": self.clf.get_params(), "best_epoch": self.clf.best_epoch_,
                      "epochs_run": len(self.clf.history_),
-                     "early_stopping": "validation loss" if has_val else "none (no validation split)"}
+                     "early_stopping": "validation loss" if Xv is not None else "none (no validation split)"}
         return self
 
     @property
@@ -245,7 +280,7 @@ class CNNModel(TrainedModel):
 
     def predict_proba(self, windows) -> np.ndarray:
         self._check_windows(windows)
-        return self.clf.predict_proba(windows.X)[:, 1]
+        return reorder_columns(self.clf.predict_proba(windows.X), self.clf.classes_, self.classes)
 
     def save(self, directory) -> Path:
         return self.clf.save(directory, extra=self.base_config())
@@ -256,35 +291,35 @@ class CNNModel(TrainedModel):
 
         clf = CNNClassifier.load(d)
         spec = WindowSpec.from_dict(cfg["spec"])
-        if clf.window != spec.window:
-            raise FaultgenError(f"{d / CONFIG_FILE}: CNN window {clf.window} differs from spec window {spec.window}")
+        if clf.window_ != spec.window:
+            raise FaultgenError(f"{d / CONFIG_FILE}: CNN window {clf.window_} differs from spec window {spec.window}")
         m = cls.__new__(cls)
-        TrainedModel.__init__(m, cfg["name"], spec)
+        TrainedModel.__init__(m, cfg["name"], spec, cfg["classes"])
         m.clf = clf
         m.info = cfg.get("info") or {}
         m.train_seconds = cfg.get("train_seconds")
         return m
 
 
-KINDS = {"cnn": CNNModel, "sklearn": FeatureModel, "envelope": EnvelopeModel}
+KINDS = {"cnn": CNNModel, "sklearn": FeatureModel, "diagnoser": DiagnoserModel}
 
 
-def new_model(name: str, spec: WindowSpec, **params) -> TrainedModel:
-    """Unfitted model ``name`` (``cnn`` takes CNNClassifier parameters)."""
+def new_model(name: str, spec: WindowSpec, classes=DEFAULT_CLASSES, **params) -> TrainedModel:
+    """Unfitted model ``name`` for ``classes`` (``cnn`` takes CNNClassifier parameters)."""
     if name == "cnn":
-        return CNNModel(name, spec, **params)
+        return CNNModel(name, spec, classes, **params)
     if name == "envelope":
-        return EnvelopeModel(name, spec)
+        return DiagnoserModel(name, spec, classes)
     if name in baselines.FEATURE_MODELS:
-        return FeatureModel(name, spec)
+        return FeatureModel(name, spec, classes)
     raise FaultgenError(f"unknown model {name!r}; expected one of {MODEL_NAMES}")
 
 
 def load_model(path) -> TrainedModel:
     """Load a model folder written by :func:`models.train.train` (or a file inside it).
 
-    FaultgenError for a missing, corrupt or inconsistent folder.  Security: a scikit-learn folder's
-    ``model.joblib`` is unpickled — load only model folders you trust.
+    FaultgenError (one line) for a missing, corrupt or inconsistent folder and for a config whose
+    ``kind`` this faultgen does not know.  Scikit-learn folders are unpickled: :data:`TRUST_NOTE`.
     """
     d = Path(path)
     if d.is_file():
@@ -295,12 +330,17 @@ def load_model(path) -> TrainedModel:
     if not cpath.is_file():
         raise FaultgenError(f"{cpath} not found: {d} is not a saved model (expected runs/NAME/MODEL)")
     cfg = read_json(cpath)
-    if not isinstance(cfg, dict) or cfg.get("kind") not in KINDS or "spec" not in cfg or "name" not in cfg:
-        raise FaultgenError(f"{cpath} is not a faultgen model config (needs kind in {sorted(KINDS)}, name, spec)")
-    if int(cfg.get("format_version", 0) or 0) > FORMAT_VERSION:
-        raise FaultgenError(f"{cpath} has format version {cfg.get('format_version')}; this faultgen "
-                            f"reads up to {FORMAT_VERSION}")
+    if not isinstance(cfg, dict) or "spec" not in cfg or "name" not in cfg or "kind" not in cfg:
+        raise FaultgenError(f"{cpath} is not a faultgen model config (needs kind, name, spec)")
+    if cfg["kind"] not in KINDS:
+        raise FaultgenError(f"{cpath}: model kind {cfg['kind']!r} is unknown; this faultgen reads the kinds "
+                            f"{sorted(KINDS)} (retrain the model with this version)")
+    version = int(cfg.get("format_version", 0) or 0)
+    if version != FORMAT_VERSION:
+        raise FaultgenError(f"{cpath} has format version {cfg.get('format_version')}; this faultgen reads "
+                            f"version {FORMAT_VERSION} (multi-class models): retrain the model")
     try:
+        cfg["classes"] = list(check_classes(cfg.get("classes")))
         return KINDS[cfg["kind"]]._load(d, cfg)
     except FaultgenError:
         raise

@@ -8,10 +8,9 @@ import textwrap
 
 from faultgen.errors import FaultgenError
 
-TRUST = textwrap.fill(
-    "Security: scikit-learn models (logreg, forest, gboost) are stored as joblib files, which are "
-    "pickles - loading one can execute code from it. Only load model folders you trust. CNN weights "
-    "are read with torch.load(weights_only=True); the envelope model is plain JSON.", 90)
+from .artifacts import TRUST_NOTE
+
+TRUST = textwrap.fill(TRUST_NOTE, 90)
 
 MODELS = ("cnn", "logreg", "forest", "gboost", "envelope", "all")
 
@@ -24,6 +23,7 @@ def cmd_train(a):
               progress=not a.quiet)
     summary = {name: {"test_recording_accuracy": r["test"]["recording"]["accuracy"],
                       "test_recording_balanced_accuracy": r["test"]["recording"]["balanced_accuracy"],
+                      "test_recording_macro_f1": r["test"]["recording"]["macro_f1"],
                       "test_window_balanced_accuracy": r["test"]["window"]["balanced_accuracy"],
                       "train_seconds": r["timing"]["train_seconds"]}
                for name, r in m["models"].items()}
@@ -46,7 +46,8 @@ def cmd_predict(a):
         except OSError as e:
             raise FaultgenError(f"cannot write {a.out}: {e}") from None
         print(json.dumps({"out": a.out, "recordings": len(df),
-                          "outer": int((df["prediction"] == "outer").sum())}), file=sys.stderr)
+                          "predicted": {str(k): int(v) for k, v in df["prediction"].value_counts().items()}}),
+              file=sys.stderr)
     else:
         df.to_csv(sys.stdout, index=False)
 
@@ -74,8 +75,10 @@ def register(sub):
         "train", help="train classifiers on a generated dataset; writes models, metrics.json, report.md",
         formatter_class=fmt,
         description="Train on DIR/data/train-*.parquet, select/early-stop on validation, evaluate on test.\n"
+                    "Classes: the manifest's 'classes' (default healthy, outer).\n"
                     "Writes OUT/<model>/ (cnn: model.pt + config.json; logreg/forest/gboost: model.joblib +\n"
-                    "config.json; envelope: config.json), OUT/metrics.json, OUT/report.md and PNG plots.\n\n"
+                    "config.json; envelope (classical diagnoser): config.json), OUT/metrics.json, OUT/report.md\n"
+                    "and PNG plots.\n\n"
                     + TRUST)
     s.add_argument("--data", required=True, metavar="DIR", help="dataset folder (manifest.json + data/*.parquet)")
     s.add_argument("--model", default="all", choices=MODELS, help="which model to train (default: all)")
@@ -98,8 +101,9 @@ def register(sub):
 
     s = sub.add_parser(
         "evaluate", help="metrics (JSON) of a trained model on one split of a dataset", formatter_class=fmt,
-        description="Accuracy, balanced accuracy, F1, ROC AUC and confusion matrix per window and per\n"
-                    "recording (mean window probability), with SNR / speed / defect-width breakdowns.\n\n"
+        description="Confusion matrix, per-class recall, accuracy, balanced accuracy and macro-F1 (binary:\n"
+                    "also ROC AUC) per window and per recording (mean window probability), with SNR / speed /\n"
+                    "defect-width breakdowns.\n\n"
                     + TRUST)
     s.add_argument("--model", required=True, metavar="runs/NAME/MODEL", help="a model folder written by train")
     s.add_argument("--data", required=True, metavar="DIR", help="dataset folder")
@@ -108,10 +112,10 @@ def register(sub):
     s.set_defaults(func=cmd_evaluate)
 
     s = sub.add_parser(
-        "predict", help="per-recording defect probability for the rows of a Parquet file (CSV)",
+        "predict", help="per-recording class probabilities for the rows of a Parquet file (CSV)",
         formatter_class=fmt,
-        description="Columns: recording_id, p_defect (mean window probability), prediction\n"
-                    "('outer' if p_defect > 0.5 else 'healthy'). Rows at another sampling rate are\n"
+        description="Columns: recording_id, p_<class> for every class of the model (mean window\n"
+                    "probability), prediction (the most probable class). Rows at another sampling rate are\n"
                     "resampled to the model's. Every row needs rpm and bpfo_hz (or bearing geometry).\n\n"
                     + TRUST)
     s.add_argument("--model", required=True, metavar="runs/NAME/MODEL", help="a model folder written by train")

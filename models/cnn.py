@@ -7,14 +7,16 @@ network sees shape, not scale — the simulator's SI units and a real sensor's n
 * one **wide** convolution (``first_kernel`` = 64 samples, stride ``first_stride`` = 16) that acts
   as a learned filter bank and downsampler, batch norm, ReLU, max-pool 2;
 * four blocks of 3-tap convolution, batch norm, ReLU, max-pool 2 (``width``·2, ·4, ·4, ·4 filters);
-* global average pooling over time and a linear head with 2 logits (healthy, outer).
+* global average pooling over time and a linear head with one logit per class (softmax
+  cross-entropy, class-balanced).
 
 After every epoch the batch-norm running statistics are recomputed exactly over the training
 windows (one forward pass), so evaluation-mode outputs — validation loss, early stopping, saved
 model — match the current weights even when an epoch has only a few batches.
 
-:class:`CNNClassifier` wraps it as an estimator with ``fit`` / ``predict_proba`` / ``predict`` /
-``save`` / ``load``.  Training is deterministic for a given ``seed`` on one machine: seeded
+:class:`CNNClassifier` wraps it as a scikit-learn estimator (``BaseEstimator`` +
+``ClassifierMixin``: the constructor stores the parameters, :meth:`fit` validates them, ``classes_``
+from ``y``; ``clone``, ``Pipeline``, ``GridSearchCV`` work) with ``save`` / ``load``.  Training is deterministic for a given ``seed`` on one machine: seeded
 initialisation and shuffling, ``torch.use_deterministic_algorithms(True)`` (warn-only) during
 fit and predict, and a fixed thread count.
 """
@@ -29,50 +31,46 @@ import time
 from pathlib import Path
 
 import numpy as np
+import torch
+from sklearn.base import BaseEstimator, ClassifierMixin
+from torch import nn
 
 from faultgen.errors import FaultgenError, ParameterError
 
 WEIGHTS_FILE = "model.pt"
 CONFIG_FILE = "config.json"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 
 
-def _torch():
-    import torch
+class PerWindowNorm(nn.Module):
+    """Zero mean, unit std per window and channel (std floored at 1e-12 of the unit)."""
 
-    return torch
+    def forward(self, x):
+        mu = x.mean(dim=-1, keepdim=True)
+        sd = x.std(dim=-1, keepdim=True, unbiased=False)
+        return (x - mu) / sd.clamp_min(1e-12)
+
+
+class PreWhiten(nn.Module):
+    """Spectral pre-whitening per window: unit magnitude at every frequency, phase kept.
+
+    Removes the transfer path (housing, mounting resonance, sensor) that differs from rig to
+    rig and keeps the timing of the impacts; a classical first step of bearing diagnosis."""
+
+    def forward(self, x):
+        X = torch.fft.rfft(x - x.mean(dim=-1, keepdim=True), dim=-1)
+        X = X / X.abs().clamp_min(1e-12 * X.abs().amax(dim=-1, keepdim=True).clamp_min(1e-30))
+        X[..., 0] = 0  # no DC (its phase is rounding noise after the mean removal)
+        return torch.fft.irfft(X, n=x.shape[-1], dim=-1)
 
 
 def build_network(channels: int = 1, width: int = 16, first_kernel: int = 64, first_stride: int = 16,
-                  dropout: float = 0.2, prewhiten: bool = False):
-    """The torch module (see module doc). Input [batch, channels, length], output [batch, 2] logits."""
-    torch = _torch()
-    nn = torch.nn
-
-    class PerWindowNorm(nn.Module):
-        """Zero mean, unit std per window and channel (std floored at 1e-12 of the unit)."""
-
-        def forward(self, x):
-            mu = x.mean(dim=-1, keepdim=True)
-            sd = x.std(dim=-1, keepdim=True, unbiased=False)
-            return (x - mu) / sd.clamp_min(1e-12)
-
+                  dropout: float = 0.2, prewhiten: bool = False, n_classes: int = 2):
+    """The torch module (see module doc). Input [batch, channels, length], output [batch, n_classes] logits."""
     def block(cin, cout, k, stride=1, pad=None):
         pad = k // 2 if pad is None else pad
         return [nn.Conv1d(cin, cout, k, stride=stride, padding=pad, bias=False), nn.BatchNorm1d(cout),
                 nn.ReLU(inplace=True), nn.MaxPool1d(2, ceil_mode=True)]
-
-    class PreWhiten(nn.Module):
-        """Spectral pre-whitening per window: unit magnitude at every frequency, phase kept.
-
-        Removes the transfer path (housing, mounting resonance, sensor) that differs from rig to
-        rig and keeps the timing of the impacts; a classical first step of bearing diagnosis."""
-
-        def forward(self, x):
-            X = torch.fft.rfft(x - x.mean(dim=-1, keepdim=True), dim=-1)
-            X = X / X.abs().clamp_min(1e-12 * X.abs().amax(dim=-1, keepdim=True).clamp_min(1e-30))
-            X[..., 0] = 0  # no DC (its phase is rounding noise after the mean removal)
-            return torch.fft.irfft(X, n=x.shape[-1], dim=-1)
 
     w = width
     layers = ([PreWhiten()] if prewhiten else []) + [PerWindowNorm()]
@@ -81,14 +79,13 @@ def build_network(channels: int = 1, width: int = 16, first_kernel: int = 64, fi
     layers += block(2 * w, 4 * w, 3)
     layers += block(4 * w, 4 * w, 3)
     layers += block(4 * w, 4 * w, 3)
-    layers += [nn.AdaptiveAvgPool1d(1), nn.Flatten(), nn.Dropout(dropout), nn.Linear(4 * w, 2)]
+    layers += [nn.AdaptiveAvgPool1d(1), nn.Flatten(), nn.Dropout(dropout), nn.Linear(4 * w, n_classes)]
     return nn.Sequential(*layers)
 
 
 @contextlib.contextmanager
 def _torch_settings(num_threads: int):
     """Deterministic algorithms and a fixed thread count for the duration; restored afterwards."""
-    torch = _torch()
     prev_det = torch.are_deterministic_algorithms_enabled()
     prev_warn = torch.is_deterministic_algorithms_warn_only_enabled()
     prev_threads = torch.get_num_threads()
@@ -119,86 +116,96 @@ def _float_param(name, v, lo, hi, lo_open=True):
     return f
 
 
-class CNNClassifier:
-    """Estimator around :func:`build_network` for windows ``X`` [n, length] or [n, channels, length].
+class CNNClassifier(ClassifierMixin, BaseEstimator):
+    """scikit-learn estimator around :func:`build_network` for windows ``X`` [n, channels·window].
 
-    Parameters (validated on construction, ParameterError names the field):
-    ``channels`` input channels (1), ``window`` samples per window (>= 128), ``epochs`` maximum
-    training epochs, ``batch_size``, ``lr`` Adam learning rate, ``weight_decay``, ``seed``,
-    ``patience`` epochs without a validation-loss improvement before early stopping, ``width``
-    filters of the first layer, ``first_kernel``/``first_stride`` of the wide first convolution,
+    Parameters (stored as given; validated by :meth:`fit`, ParameterError names the field):
+    ``channels`` input channels (1; ``X`` holds them one after the other), ``window`` samples per
+    window (None: ``n_features / channels``), ``epochs`` maximum training epochs, ``batch_size``,
+    ``lr`` Adam learning rate, ``weight_decay``, ``seed``, ``patience`` epochs without a
+    validation-loss improvement before early stopping, ``width`` filters of the first layer,
+    ``first_kernel``/``first_stride`` of the wide first convolution (must not exceed the window),
     ``dropout`` before the head, ``num_threads`` torch CPU threads (None: min(2, cpu count)),
-    ``progress`` tqdm bar over epochs.
+    ``progress`` tqdm bar over epochs, ``prewhiten`` spectral pre-whitening first.
 
-    After :meth:`fit`: ``history_`` (one dict per epoch: train/val loss and accuracy, seconds),
-    ``best_epoch_``, ``fit_seconds_``.  Labels are 0 (healthy) / 1 (outer); training uses a
-    class-balanced cross-entropy.
+    After :meth:`fit`: ``classes_`` (sorted labels of ``y``, any hashable type), ``n_features_in_``,
+    ``window_``, ``net_``, ``history_`` (one dict per epoch: train/val loss and accuracy, seconds),
+    ``best_epoch_``, ``fit_seconds_``.  Training uses a class-balanced softmax cross-entropy.
     """
 
-    PARAMS = ("channels", "window", "epochs", "batch_size", "lr", "weight_decay", "seed", "patience",
-              "width", "first_kernel", "first_stride", "dropout", "num_threads", "prewhiten")
-
-    def __init__(self, channels: int = 1, window: int = 2048, epochs: int = 30, batch_size: int = 64,
+    def __init__(self, channels: int = 1, window: int | None = None, epochs: int = 30, batch_size: int = 64,
                  lr: float = 1e-3, weight_decay: float = 1e-4, seed: int = 0, patience: int = 5,
                  width: int = 16, first_kernel: int = 64, first_stride: int = 16, dropout: float = 0.2,
                  num_threads: int | None = None, progress: bool = False, prewhiten: bool = False):
-        self.channels = _int_param("channels", channels, 1, 64)
-        self.window = _int_param("window", window, 128, 1 << 22)
-        self.epochs = _int_param("epochs", epochs, 1, 10000)
-        self.batch_size = _int_param("batch_size", batch_size, 1, 1 << 16)
-        self.lr = _float_param("lr", lr, 0.0, 10.0)
-        self.weight_decay = _float_param("weight_decay", weight_decay, 0.0, 1.0, lo_open=False)
-        self.seed = _int_param("seed", seed, 0, 2 ** 63 - 1)
-        self.patience = _int_param("patience", patience, 1, 10000)
-        self.width = _int_param("width", width, 1, 1024)
-        self.first_kernel = _int_param("first_kernel", first_kernel, 1, 4096)
-        self.first_stride = _int_param("first_stride", first_stride, 1, 4096)
-        if self.first_kernel > self.window:
-            raise ParameterError("first_kernel", first_kernel, f"must not exceed window = {self.window}")
-        if self.first_stride > self.first_kernel:
-            raise ParameterError("first_stride", first_stride, f"must not exceed first_kernel = {self.first_kernel}")
-        self.dropout = _float_param("dropout", dropout, 0.0, 0.95, lo_open=False)
-        if num_threads is None:
-            num_threads = max(1, min(2, os.cpu_count() or 1))
-        self.num_threads = _int_param("num_threads", num_threads, 1, 1024)
-        self.progress = bool(progress)
-        if not isinstance(prewhiten, bool):
-            raise ParameterError("prewhiten", prewhiten, "must be true or false")
+        self.channels = channels
+        self.window = window
+        self.epochs = epochs
+        self.batch_size = batch_size
+        self.lr = lr
+        self.weight_decay = weight_decay
+        self.seed = seed
+        self.patience = patience
+        self.width = width
+        self.first_kernel = first_kernel
+        self.first_stride = first_stride
+        self.dropout = dropout
+        self.num_threads = num_threads
+        self.progress = progress
         self.prewhiten = prewhiten
-        self.net_ = None
-        self.history_ = []
-        self.best_epoch_ = None
-        self.fit_seconds_ = None
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.classifier_tags.poor_score = True  # a CNN on a handful of random features is no benchmark
+        tags.non_deterministic = False
+        return tags
 
     # -- helpers ---------------------------------------------------------------------------------
-    def get_params(self) -> dict:
-        return {k: getattr(self, k) for k in self.PARAMS}
+    def _checked_params(self, n_features: int | None = None) -> dict:
+        """Validated parameters (ParameterError naming the field); ``window`` resolved from
+        ``n_features`` when None."""
+        p = {"channels": _int_param("channels", self.channels, 1, 64)}
+        window = self.window
+        if window is None:
+            if n_features is None:
+                raise ParameterError("window", window, "must be given or inferred from X in fit")
+            if n_features % p["channels"]:
+                raise ParameterError("X", n_features, f"n_features must be a multiple of channels = {p['channels']}")
+            window = n_features // p["channels"]
+        p["window"] = _int_param("window", window, 1, 1 << 22)
+        p["epochs"] = _int_param("epochs", self.epochs, 1, 10000)
+        p["batch_size"] = _int_param("batch_size", self.batch_size, 1, 1 << 16)
+        p["lr"] = _float_param("lr", self.lr, 0.0, 10.0)
+        p["weight_decay"] = _float_param("weight_decay", self.weight_decay, 0.0, 1.0, lo_open=False)
+        p["seed"] = _int_param("seed", self.seed, 0, 2 ** 63 - 1)
+        p["patience"] = _int_param("patience", self.patience, 1, 10000)
+        p["width"] = _int_param("width", self.width, 1, 1024)
+        p["first_kernel"] = _int_param("first_kernel", self.first_kernel, 1, 4096)
+        p["first_stride"] = _int_param("first_stride", self.first_stride, 1, 4096)
+        if p["first_kernel"] > p["window"]:
+            raise ParameterError("first_kernel", self.first_kernel, f"must not exceed window = {p['window']}")
+        if p["first_stride"] > p["first_kernel"]:
+            raise ParameterError("first_stride", self.first_stride,
+                                 f"must not exceed first_kernel = {p['first_kernel']}")
+        p["dropout"] = _float_param("dropout", self.dropout, 0.0, 0.95, lo_open=False)
+        nt = self.num_threads if self.num_threads is not None else max(1, min(2, os.cpu_count() or 1))
+        p["num_threads"] = _int_param("num_threads", nt, 1, 1024)
+        if not isinstance(self.prewhiten, (bool, np.bool_)):
+            raise ParameterError("prewhiten", self.prewhiten, "must be true or false")
+        if not isinstance(self.progress, (bool, np.bool_)):
+            raise ParameterError("progress", self.progress, "must be true or false")
+        return p
 
-    def _new_net(self):
-        return build_network(self.channels, self.width, self.first_kernel, self.first_stride, self.dropout,
-                             self.prewhiten)
+    def _new_net(self, n_classes: int):
+        p = self._p_
+        return build_network(p["channels"], p["width"], p["first_kernel"], p["first_stride"], p["dropout"],
+                             bool(self.prewhiten), n_classes)
 
-    def _as_input(self, X, name="X"):
-        X = np.asarray(X, dtype=np.float32)
-        if X.ndim == 2 and self.channels == 1:
-            X = X[:, None, :]
-        if X.ndim != 3 or X.shape[1] != self.channels or X.shape[2] != self.window:
-            raise ParameterError(name, getattr(X, "shape", None),
-                                 f"must have shape [n, {self.window}] or [n, {self.channels}, {self.window}]")
-        if X.shape[0] == 0:
-            raise ParameterError(name, X.shape, "holds no windows")
-        if not np.all(np.isfinite(X)):
-            raise ParameterError(name, "non-finite values", "windows must be finite")
-        return np.ascontiguousarray(X)
+    def _as_input(self, X, reset: bool, name: str = "X"):
+        from sklearn.utils.validation import validate_data
 
-    @staticmethod
-    def _as_labels(y, n, name="y"):
-        y = np.asarray(y).ravel()
-        if y.size != n:
-            raise ParameterError(name, y.size, f"must hold one label per window ({n})")
-        if not np.all((y == 0) | (y == 1)):
-            raise ParameterError(name, np.unique(y).tolist(), "labels must be 0 (healthy) or 1 (outer)")
-        return y.astype(np.int64)
+        X = validate_data(self, X, reset=reset, dtype=np.float32, ensure_all_finite=True)
+        n = X.shape[0]
+        return np.ascontiguousarray(X.reshape(n, self._p_["channels"], self._p_["window"]))
 
     @staticmethod
     def _recalibrate_bn(torch, net, X, batch_size=512):
@@ -223,7 +230,8 @@ class CNNClassifier:
             m.momentum = mom
         net.eval()
 
-    def _evaluate(self, torch, net, X, y, weight):
+    @staticmethod
+    def _evaluate(torch, net, X, y, weight):
         net.eval()
         losses, correct = 0.0, 0
         lossf = torch.nn.CrossEntropyLoss(weight=weight, reduction="sum")
@@ -238,42 +246,65 @@ class CNNClassifier:
                 correct += int((out.argmax(1) == yb).sum())
         return losses / wsum, correct / len(X)
 
+    def _encode(self, y, n, name):
+        y = np.asarray(y)
+        if y.ndim != 1 or y.size != n:
+            raise ParameterError(name, getattr(y, "shape", None), f"must hold one label per window ({n})")
+        idx = np.searchsorted(self.classes_, y)
+        idx = np.clip(idx, 0, len(self.classes_) - 1)
+        if not np.all(self.classes_[idx] == y):
+            unknown = sorted(set(np.asarray(y).tolist()) - set(self.classes_.tolist()), key=str)
+            raise ParameterError(name, unknown[:5], f"labels must be among the training classes {self.classes_.tolist()}")
+        return idx.astype(np.int64)
+
     # -- estimator API ------------------------------------------------------------------------------
     def fit(self, X, y, X_val=None, y_val=None):
         """Train on (X, y); with (X_val, y_val) keep the weights of the epoch with the lowest
         validation loss and stop after ``patience`` epochs without improvement."""
+        from sklearn.utils.multiclass import check_classification_targets
+        from sklearn.utils.validation import validate_data
         from tqdm.auto import tqdm
 
-        X = self._as_input(X)
-        y = self._as_labels(y, len(X))
+        X, y = validate_data(self, X, y, dtype=np.float32, ensure_all_finite=True, y_numeric=False)
+        self._p_ = self._checked_params(X.shape[1])
+        if X.shape[1] != self._p_["channels"] * self._p_["window"]:
+            raise ParameterError("X", X.shape, f"must have {self._p_['channels']} x {self._p_['window']} "
+                                 "samples per row (channels x window)")
+        X = np.ascontiguousarray(X.reshape(len(X), self._p_["channels"], self._p_["window"]))
+        check_classification_targets(y)
+        self.classes_ = np.unique(y)
+        if len(self.classes_) < 2:
+            raise ParameterError("y", self.classes_.tolist(),
+                                 f"training needs at least two classes, got {len(self.classes_)} class")
+        y = self._encode(y, len(X), "y")
         has_val = X_val is not None and y_val is not None and len(X_val) > 0
         if has_val:
-            X_val = self._as_input(X_val, "X_val")
-            y_val = self._as_labels(y_val, len(X_val), "y_val")
-        counts = np.bincount(y, minlength=2).astype(np.float64)
-        if np.any(counts == 0):
-            raise ParameterError("y", counts.tolist(), "training windows of both classes are needed")
+            X_val = self._as_input(X_val, reset=False, name="X_val")
+            y_val = self._encode(y_val, len(X_val), "y_val")
+        K = len(self.classes_)
+        counts = np.bincount(y, minlength=K).astype(np.float64)
+        p = self._p_
         t0 = time.perf_counter()
-        with _torch_settings(self.num_threads) as torch:
-            torch.manual_seed(self.seed)
-            net = self._new_net()
-            weight = torch.tensor(counts.sum() / (2.0 * counts), dtype=torch.float32)
+        with _torch_settings(p["num_threads"]) as torch:
+            torch.manual_seed(p["seed"])
+            net = self._new_net(K)
+            weight = torch.tensor(counts.sum() / (K * counts), dtype=torch.float32)
             lossf = torch.nn.CrossEntropyLoss(weight=weight)
-            opt = torch.optim.Adam(net.parameters(), lr=self.lr, weight_decay=self.weight_decay)
-            gen = torch.Generator().manual_seed(self.seed)
+            opt = torch.optim.Adam(net.parameters(), lr=p["lr"], weight_decay=p["weight_decay"])
+            gen = torch.Generator().manual_seed(p["seed"])
             Xt, yt = torch.from_numpy(X), torch.from_numpy(y)
             best = (math.inf, None, None)
-            self.history_ = []
+            history = []
             stale = 0
-            bar = tqdm(range(1, self.epochs + 1), desc="cnn", unit="epoch", disable=not self.progress,
+            bar = tqdm(range(1, p["epochs"] + 1), desc="cnn", unit="epoch", disable=not self.progress,
                        leave=False)
             for epoch in bar:
                 te = time.perf_counter()
                 net.train()
                 perm = torch.randperm(len(X), generator=gen)
                 tot, correct, wsum = 0.0, 0, 0.0
-                for i in range(0, len(X), self.batch_size):
-                    idx = perm[i:i + self.batch_size]
+                for i in range(0, len(X), p["batch_size"]):
+                    idx = perm[i:i + p["batch_size"]]
                     if len(idx) < 2 and len(X) >= 2:
                         continue  # batch norm needs more than one sample per batch
                     xb, yb = Xt[idx], yt[idx]
@@ -292,7 +323,7 @@ class CNNClassifier:
                     vl, va = self._evaluate(torch, net, X_val, y_val, weight)
                     rec.update(val_loss=vl, val_acc=va)
                 rec["seconds"] = time.perf_counter() - te
-                self.history_.append(rec)
+                history.append(rec)
                 bar.set_postfix({k: f"{v:.3f}" for k, v in rec.items() if k.endswith(("loss", "acc"))})
                 crit = rec["val_loss"] if has_val else -epoch
                 if crit < best[0] - 1e-6:
@@ -300,46 +331,53 @@ class CNNClassifier:
                     stale = 0
                 else:
                     stale += 1
-                    if has_val and stale >= self.patience:
+                    if has_val and stale >= p["patience"]:
                         break
             bar.close()
             net.load_state_dict(best[2])
             net.eval()
+        self.window_ = p["window"]
+        self.history_ = history
         self.best_epoch_ = best[1]
         self.net_ = net
         self.fit_seconds_ = time.perf_counter() - t0
         return self
 
-    def _check_fitted(self):
-        if self.net_ is None:
-            raise FaultgenError("CNNClassifier is not fitted: call fit() or load() first")
-
     def predict_proba(self, X, batch_size: int = 512) -> np.ndarray:
-        """[n, 2] probabilities (healthy, outer)."""
-        self._check_fitted()
-        X = self._as_input(X)
+        """[n, n_classes] probabilities, columns in ``classes_`` order."""
+        from sklearn.utils.validation import check_is_fitted
+
+        check_is_fitted(self, "net_")
+        X = self._as_input(X, reset=False)
         out = []
-        with _torch_settings(self.num_threads) as torch:
+        with _torch_settings(self._p_["num_threads"]) as torch:
             self.net_.eval()
             with torch.inference_mode():
                 for i in range(0, len(X), batch_size):
                     out.append(torch.softmax(self.net_(torch.from_numpy(X[i:i + batch_size])), 1).numpy())
+        if not out:
+            return np.zeros((0, len(self.classes_)))
         return np.concatenate(out).astype(np.float64)
 
     def predict(self, X) -> np.ndarray:
-        return (self.predict_proba(X)[:, 1] > 0.5).astype(int)
+        P = self.predict_proba(X)
+        return self.classes_[P.argmax(axis=1)]
 
     # -- persistence -------------------------------------------------------------------------------
     def save(self, directory, extra: dict | None = None) -> Path:
         """Write ``model.pt`` (``torch.save`` of the state dict) and ``config.json`` (parameters,
-        training history, plus ``extra`` keys) into ``directory``."""
-        self._check_fitted()
-        torch = _torch()
+        classes, training history, plus ``extra`` keys) into ``directory``."""
+        from sklearn.utils.validation import check_is_fitted
+
+        check_is_fitted(self, "net_")
         d = Path(directory)
         d.mkdir(parents=True, exist_ok=True)
         torch.save(self.net_.state_dict(), d / WEIGHTS_FILE)
         cfg = dict(extra or {})
-        cfg.update({"kind": cfg.get("kind", "cnn"), "format_version": FORMAT_VERSION, "params": self.get_params(),
+        params = self.get_params()
+        params["window"] = self.window_
+        cfg.update({"kind": cfg.get("kind", "cnn"), "format_version": cfg.get("format_version", FORMAT_VERSION),
+                    "params": params, "classes": self.classes_.tolist(),
                     "history": self.history_, "best_epoch": self.best_epoch_,
                     "fit_seconds": self.fit_seconds_, "torch_version": torch.__version__})
         (d / CONFIG_FILE).write_text(json.dumps(cfg, indent=2))
@@ -350,19 +388,23 @@ class CNNClassifier:
         """Rebuild from ``config.json`` and load ``model.pt`` with ``torch.load(weights_only=True)``
         (no code from the file is run).  FaultgenError when files are missing, corrupt or do not fit
         the configuration."""
-        torch = _torch()
         d = Path(directory)
         try:
             cfg = json.loads((d / CONFIG_FILE).read_text())
             params = dict(cfg["params"])
+            classes = np.asarray(cfg["classes"])
         except FileNotFoundError:
             raise FaultgenError(f"{d / CONFIG_FILE} not found: not a saved CNN model folder") from None
         except (OSError, UnicodeDecodeError, json.JSONDecodeError, KeyError, TypeError, ValueError) as e:
             raise FaultgenError(f"{d / CONFIG_FILE} is corrupt: {type(e).__name__}: {e}") from None
+        names = cls._get_param_names()
+        model = cls(**{k: params[k] for k in names if k in params})
         try:
-            model = cls(**{k: params[k] for k in cls.PARAMS if k in params})
-        except TypeError as e:
+            model._p_ = model._checked_params()
+        except ParameterError as e:
             raise FaultgenError(f"{d / CONFIG_FILE} has invalid parameters: {e}") from None
+        if classes.ndim != 1 or len(classes) < 2:
+            raise FaultgenError(f"{d / CONFIG_FILE}: classes {cfg['classes']!r} must list at least two classes")
         wpath = d / WEIGHTS_FILE
         if not wpath.is_file():
             raise FaultgenError(f"{wpath} not found: the CNN weights are missing")
@@ -372,7 +414,7 @@ class CNNClassifier:
             raise FaultgenError(f"{wpath} is corrupt or not a torch state dict: {type(e).__name__}: {e}") from None
         if not isinstance(state, dict):
             raise FaultgenError(f"{wpath} does not hold a state dict")
-        net = model._new_net()
+        net = model._new_net(len(classes))
         try:
             net.load_state_dict(state)
         except (RuntimeError, KeyError, TypeError) as e:
@@ -380,6 +422,9 @@ class CNNClassifier:
             raise FaultgenError(f"{wpath} does not match the architecture in {CONFIG_FILE}: {msg}") from None
         net.eval()
         model.net_ = net
+        model.classes_ = classes
+        model.window_ = model._p_["window"]
+        model.n_features_in_ = model._p_["channels"] * model._p_["window"]
         model.history_ = list(cfg.get("history") or [])
         model.best_epoch_ = cfg.get("best_epoch")
         model.fit_seconds_ = cfg.get("fit_seconds")

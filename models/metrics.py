@@ -1,8 +1,14 @@
 """Classification metrics per window and per recording, and breakdowns by defect width, SNR, speed.
 
-Per-recording scores are the **mean of the window probabilities** of each ``recording_id``;
-every prediction uses the threshold 0.5.  Labels: 0 healthy, 1 outer (positive class).
-Undefined values (a class absent, ROC AUC with one class) are ``None`` in the JSON.
+Per-recording class probabilities are the **mean of the window probability vectors** of each
+``recording_id``; the prediction is the most probable class (in the binary healthy-vs-outer task
+the same as ``p_outer > 0.5``).  Labels are indices into the model's class list.
+
+:func:`multiclass_metrics` gives the confusion matrix (rows = true class, columns = predicted, in
+class-list order), per-class recall / precision / F1, balanced accuracy (mean recall over the
+classes present), macro-F1 and accuracy; in the 2-class case also the binary keys of
+:func:`classification_metrics` (outer = positive class: ROC AUC, outer recall, healthy
+specificity).  Undefined values (a class absent, ROC AUC with one class) are ``None`` in the JSON.
 """
 from __future__ import annotations
 
@@ -74,14 +80,75 @@ def classification_metrics(y, p, threshold: float = THRESHOLD) -> dict:
     }
 
 
-def per_recording(recording_id, y, p, recordings: pd.DataFrame | None = None) -> pd.DataFrame:
-    """One row per recording (in first-appearance order): ``recording_id``, ``label``, ``p_defect``
-    (mean window probability), ``n_windows``; merged with ``recordings`` metadata when given."""
-    df = pd.DataFrame({"recording_id": np.asarray(recording_id, dtype=object),
-                       "label": np.asarray(y).astype(int), "p": np.asarray(p, dtype=float)})
+def multiclass_metrics(y, P, classes) -> dict:
+    """Metrics of class probabilities ``P`` [n, K] (columns in ``classes`` order) against label
+    indices ``y`` (see module doc).  Rows with ``y`` < 0 must be removed by the caller."""
+    classes = list(classes)
+    K = len(classes)
+    y = np.asarray(y).astype(int).ravel()
+    P = np.asarray(P, dtype=float).reshape(len(y), K)
+    pred = P.argmax(axis=1) if len(y) else np.zeros(0, int)
+    cm = np.zeros((K, K), dtype=int)
+    np.add.at(cm, (y, pred), 1)
+    n = int(y.size)
+    recall, precision, f1 = {}, {}, {}
+    present = []
+    for k, c in enumerate(classes):
+        t, pp, tp = cm[k].sum(), cm[:, k].sum(), cm[k, k]
+        recall[c] = tp / t if t else None
+        precision[c] = tp / pp if pp else None
+        f1[c] = 2 * tp / (t + pp) if (t + pp) else None
+        if t:
+            present.append(c)
+    rec_vals = [recall[c] for c in present]
+    f1_vals = [f1[c] for c in classes if f1[c] is not None]  # classes in y_true or y_pred (as sklearn)
+    out = {"n": n, "classes": classes, "n_per_class": {c: int(cm[k].sum()) for k, c in enumerate(classes)},
+           "accuracy": float(np.trace(cm) / n) if n else None,
+           "balanced_accuracy": float(np.mean(rec_vals)) if rec_vals else None,
+           "macro_f1": float(np.mean(f1_vals)) if f1_vals else None,
+           "per_class_recall": recall, "per_class_precision": precision, "per_class_f1": f1,
+           "confusion_matrix": cm.tolist()}
+    if K == 2:
+        b = classification_metrics(y, P[:, 1])
+        out.update({k: b[k] for k in ("f1", "roc_auc", "recall_outer", "specificity_healthy",
+                                      "n_outer", "n_healthy")})
+    else:
+        out["roc_auc"] = None
+        if len(present) == K:
+            from sklearn.metrics import roc_auc_score
+
+            Q = P / np.clip(P.sum(axis=1, keepdims=True), 1e-300, None)
+            out["roc_auc"] = _num(roc_auc_score(y, Q, multi_class="ovr", average="macro", labels=list(range(K))))
+    return out
+
+
+def prob_columns(classes) -> list[str]:
+    """``p_<class>`` column names."""
+    return [f"p_{c}" for c in classes]
+
+
+def per_recording(recording_id, y, P, recordings: pd.DataFrame | None = None, classes=None) -> pd.DataFrame:
+    """One row per recording (in first-appearance order): ``recording_id``, ``label``, one
+    ``p_<class>`` per class (mean window probability), ``p_defect`` (1 - p_healthy; NaN without a
+    healthy class), ``prediction`` (most probable class name), ``n_windows``; merged with
+    ``recordings`` metadata when given.  ``P`` is [n, K]; a 1-D ``P`` is P(outer) of the binary task."""
+    from .classes import DEFAULT_CLASSES, HEALTHY
+
+    P = np.asarray(P, dtype=float)
+    if P.ndim == 1:
+        P = np.column_stack([1 - P, P])
+    classes = list(DEFAULT_CLASSES if classes is None else classes)
+    cols = prob_columns(classes)
+    df = pd.DataFrame(P, columns=cols)
+    df.insert(0, "recording_id", np.asarray(recording_id, dtype=object))
+    df.insert(1, "label", np.asarray(y).astype(int))
     g = df.groupby("recording_id", sort=False)
-    out = pd.DataFrame({"label": g["label"].first(), "p_defect": g["p"].mean(),
-                        "n_windows": g["p"].size()}).reset_index()
+    out = g[cols].mean()
+    out.insert(0, "label", g["label"].first())
+    out["p_defect"] = 1.0 - out[f"p_{HEALTHY}"] if HEALTHY in classes else np.nan
+    out["prediction"] = np.asarray(classes, dtype=object)[out[cols].to_numpy().argmax(axis=1)]
+    out["n_windows"] = g["label"].size()
+    out = out.reset_index()
     if recordings is not None:
         extra = [c for c in recordings.columns if c not in out.columns]
         out = out.merge(recordings[["recording_id"] + extra].drop_duplicates("recording_id"),
@@ -129,22 +196,49 @@ BREAKDOWNS = {
 }
 
 
-def breakdowns(rec: pd.DataFrame, edges: dict | None = None, threshold: float = THRESHOLD) -> tuple[dict, dict]:
+def _bin_metrics(s: pd.DataFrame, classes, healthy: int) -> dict:
+    """accuracy, balanced accuracy, recall of the faulty recordings (right class) and healthy
+    specificity of the per-recording rows ``s``; in the binary task also the outer recall."""
+    P = s[prob_columns(classes)].to_numpy()
+    m = multiclass_metrics(s["label"], P, classes)
+    y = s["label"].to_numpy()
+    right = P.argmax(axis=1) == y
+    faulty = y != healthy
+    out = {"n": m["n"], "accuracy": m["accuracy"], "balanced_accuracy": m["balanced_accuracy"],
+           "recall_faulty": float(right[faulty].mean()) if faulty.any() else None,
+           "specificity_healthy": float(right[~faulty].mean()) if (~faulty).any() else None,
+           "n_faulty": int(faulty.sum()), "n_healthy": int((~faulty).sum())}
+    if len(classes) == 2:
+        out["recall_outer"] = out["recall_faulty"]
+        out["n_outer"] = out["n_faulty"]
+    return out
+
+
+def breakdowns(rec: pd.DataFrame, edges: dict | None = None, classes=None) -> tuple[dict, dict]:
     """Per-recording metrics per bin of SNR, speed and defect width.
 
     ``rec`` = :func:`per_recording` output with metadata.  SNR and speed bins hold accuracy,
-    balanced accuracy, outer recall and healthy specificity; rows without SNR (noise-free) get a bin
-    ``"none"``.  Defect-width bins use the **outer** recordings only (a healthy row's width is
-    meaningless) and report the outer recall; ``overall`` gives the recall over all outer rows and the
-    specificity over all healthy rows.  ``edges`` (column -> list of (lo, hi)) fixes the bins so that
-    several models share them; computed from ``rec`` when missing.  Returns ``(breakdowns, edges)``.
+    balanced accuracy, the recall of the faulty recordings (``recall_faulty``: right fault class;
+    ``recall_outer`` too in the binary task) and healthy specificity; rows without SNR (noise-free)
+    get a bin ``"none"``.  Defect-width bins use the **faulty** recordings only (a healthy row's
+    width is meaningless) and report their recall; ``overall`` gives the recall over all faulty rows
+    and the specificity over all healthy rows.  ``edges`` (column -> list of (lo, hi)) fixes the bins
+    so that several models share them; computed from ``rec`` when missing.  Returns
+    ``(breakdowns, edges)``.
     """
+    from .classes import DEFAULT_CLASSES, HEALTHY
+
+    classes = list(DEFAULT_CLASSES if classes is None else classes)
+    healthy = classes.index(HEALTHY) if HEALTHY in classes else -1
+    keys = ("accuracy", "balanced_accuracy", "recall_faulty", "specificity_healthy", "n_faulty", "n_healthy")
+    if len(classes) == 2:
+        keys += ("recall_outer", "n_outer")
     edges = dict(edges or {})
     out = {}
     for col, (scale, unit, title) in BREAKDOWNS.items():
         if col not in rec or rec[col].isna().all():
             continue
-        sub = rec[rec["label"] == 1] if col == "defect_width" else rec
+        sub = rec[rec["label"] != healthy] if col == "defect_width" else rec
         if col not in edges:
             edges[col] = bin_edges(sub[col])
         idx = _assign(sub[col], edges[col])
@@ -153,36 +247,34 @@ def breakdowns(rec: pd.DataFrame, edges: dict | None = None, threshold: float = 
             s = sub[idx == k]
             if len(s) == 0:
                 continue
-            m = classification_metrics(s["label"], s["p_defect"], threshold)
+            m = _bin_metrics(s, classes, healthy)
             entry = {"bin": _label(lo, hi, scale, unit), "lo": lo, "hi": hi, "n": m["n"]}
             if col == "defect_width":
-                entry["recall_outer"] = m["recall_outer"]
+                entry.update({k2: m[k2] for k2 in ("recall_faulty", "recall_outer") if k2 in m})
             else:
-                entry.update({k2: m[k2] for k2 in ("accuracy", "balanced_accuracy", "recall_outer",
-                                                    "specificity_healthy", "n_outer", "n_healthy")})
+                entry.update({k2: m[k2] for k2 in keys})
             bins.append(entry)
         none = sub[np.asarray(sub[col].isna())]
         if len(none) and col == "snr_db":
-            m = classification_metrics(none["label"], none["p_defect"], threshold)
-            bins.append({"bin": "none", "lo": None, "hi": None, "n": m["n"],
-                         **{k2: m[k2] for k2 in ("accuracy", "balanced_accuracy", "recall_outer",
-                                                  "specificity_healthy", "n_outer", "n_healthy")}})
+            m = _bin_metrics(none, classes, healthy)
+            bins.append({"bin": "none", "lo": None, "hi": None, "n": m["n"], **{k2: m[k2] for k2 in keys}})
         entry = {"title": title, "unit": unit, "bins": bins}
         if col == "defect_width":
-            allm = classification_metrics(rec["label"], rec["p_defect"], threshold)
-            entry["overall"] = {"recall_outer": allm["recall_outer"], "n_outer": allm["n_outer"],
-                                "specificity_healthy": allm["specificity_healthy"],
-                                "n_healthy": allm["n_healthy"]}
+            allm = _bin_metrics(rec, classes, healthy)
+            entry["overall"] = {k2: allm[k2] for k2 in ("recall_faulty", "n_faulty", "specificity_healthy",
+                                                         "n_healthy", "recall_outer", "n_outer") if k2 in allm}
         out[col] = entry
     return out, edges
 
 
-def evaluate_probabilities(windows, p, edges: dict | None = None) -> tuple[dict, pd.DataFrame, dict]:
-    """Metrics of window probabilities ``p`` on :class:`models.windows.Windows`:
-    ``({"window": ..., "recording": ..., "breakdowns": ...}, per-recording table, bin edges)``."""
-    rec = per_recording(windows.recording_id, windows.label, p, windows.recordings)
-    br, edges = breakdowns(rec, edges)
-    res = {"window": classification_metrics(windows.label, p),
-           "recording": classification_metrics(rec["label"], rec["p_defect"]),
+def evaluate_probabilities(windows, P, edges: dict | None = None) -> tuple[dict, pd.DataFrame, dict]:
+    """Metrics of window class probabilities ``P`` [n, K] (``windows.classes`` order) on
+    :class:`models.windows.Windows`: ``({"window": ..., "recording": ..., "breakdowns": ...},
+    per-recording table, bin edges)``."""
+    classes = list(windows.classes)
+    rec = per_recording(windows.recording_id, windows.label, P, windows.recordings, classes)
+    br, edges = breakdowns(rec, edges, classes)
+    res = {"window": multiclass_metrics(windows.label, P, classes),
+           "recording": multiclass_metrics(rec["label"], rec[prob_columns(classes)].to_numpy(), classes),
            "breakdowns": br}
     return res, rec, edges

@@ -33,39 +33,47 @@ def _fmt(v, digits=3):
 
 
 def plot_confusion(metrics: dict, out: Path) -> Path:
+    """Confusion matrices of every model on the test split: per recording (top row) and per window."""
     plt = _plt()
     names = list(metrics["models"])
-    fig, axes = plt.subplots(1, len(names), figsize=(2.8 * len(names) + 0.5, 3.0), squeeze=False)
-    for ax, name in zip(axes[0], names):
-        cm = np.array(metrics["models"][name]["test"]["recording"]["confusion_matrix"], dtype=float)
-        rows = cm.sum(axis=1, keepdims=True)
-        frac = np.divide(cm, rows, out=np.zeros_like(cm), where=rows > 0)
-        ax.imshow(frac, vmin=0, vmax=1, cmap="Blues")
-        for i in range(2):
-            for j in range(2):
-                ax.text(j, i, f"{int(cm[i, j])}\n{frac[i, j]:.0%}", ha="center", va="center",
-                        color="white" if frac[i, j] > 0.6 else "black", fontsize=9)
-        ax.set_xticks([0, 1], ["healthy", "outer"])
-        ax.set_yticks([0, 1], ["healthy", "outer"])
-        ax.set_xlabel("predicted")
-        ax.set_title(name)
-    axes[0][0].set_ylabel("true")
-    fig.suptitle("Test confusion matrices (per recording)", fontsize=10)
+    classes = list(metrics.get("classes") or ["healthy", "outer"])
+    K = len(classes)
+    size = 2.2 + 0.45 * K
+    fig, axes = plt.subplots(2, len(names), figsize=(size * len(names) + 0.5, 2 * size), squeeze=False)
+    for row, level in enumerate(("recording", "window")):
+        for ax, name in zip(axes[row], names):
+            cm = np.array(metrics["models"][name]["test"][level]["confusion_matrix"], dtype=float)
+            rows = cm.sum(axis=1, keepdims=True)
+            frac = np.divide(cm, rows, out=np.zeros_like(cm), where=rows > 0)
+            ax.imshow(frac, vmin=0, vmax=1, cmap="Blues")
+            for i in range(K):
+                for j in range(K):
+                    ax.text(j, i, f"{int(cm[i, j])}\n{frac[i, j]:.0%}", ha="center", va="center",
+                            color="white" if frac[i, j] > 0.6 else "black", fontsize=8 if K <= 3 else 6)
+            ax.set_xticks(range(K), classes, fontsize=7)
+            ax.set_yticks(range(K), classes, fontsize=7)
+            ax.set_xlabel("predicted", fontsize=8)
+            ax.set_title(f"{name} (per {level})", fontsize=9)
+        axes[row][0].set_ylabel("true")
+    fig.suptitle("Test confusion matrices (rows: true class; per recording, per window)", fontsize=10)
     fig.tight_layout()
     fig.savefig(out, dpi=110)
     plt.close(fig)
     return out
 
 
-def plot_roc(tables: dict, out: Path) -> Path | None:
+def plot_roc(tables: dict, out: Path, healthy: int = 0) -> Path | None:
+    """ROC of defect detection (healthy vs any fault; score p_defect = 1 - p_healthy); in the
+    binary task the outer-vs-healthy ROC."""
     from sklearn.metrics import roc_curve
 
     plt = _plt()
     fig, axes = plt.subplots(1, 2, figsize=(9, 4))
     drawn = False
     for name, (rec, win) in tables.items():
-        for ax, (y, p) in zip(axes, ((rec["label"], rec["p_defect"]), (win[0], win[1]))):
-            y = np.asarray(y)
+        P = np.asarray(win[1], dtype=float)
+        for ax, (y, p) in zip(axes, ((rec["label"], rec["p_defect"]), (win[0], 1.0 - P[:, healthy]))):
+            y = (np.asarray(y) != healthy).astype(int)
             if len(np.unique(y)) < 2:
                 continue
             fpr, tpr, _ = roc_curve(y, p)
@@ -76,8 +84,8 @@ def plot_roc(tables: dict, out: Path) -> Path | None:
         return None
     for ax, t in zip(axes, ("per recording (mean window probability)", "per window")):
         ax.plot([0, 1], [0, 1], "k:", lw=0.8)
-        ax.set_xlabel("false positive rate (healthy called outer)")
-        ax.set_ylabel("true positive rate (outer recall)")
+        ax.set_xlabel("false positive rate (healthy called faulty)")
+        ax.set_ylabel("true positive rate (faulty recordings detected)")
         ax.set_title(f"ROC, test, {t}", fontsize=10)
         ax.legend(fontsize=8, loc="lower right")
     fig.tight_layout()
@@ -144,12 +152,16 @@ def write_report(out_dir, metrics: dict, tables: dict, cnn_history: list | None 
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    from .artifacts import TRUST_NOTE
+
+    classes = list(metrics.get("classes") or ["healthy", "outer"])
     made = {}
     if metrics["models"]:
         made["confusion"] = plot_confusion(metrics, out_dir / PLOTS["confusion"])
-        made["roc"] = plot_roc(tables, out_dir / PLOTS["roc"])
+        if "healthy" in classes:
+            made["roc"] = plot_roc(tables, out_dir / PLOTS["roc"], classes.index("healthy"))
         made["snr"] = plot_breakdown(metrics, "snr_db", "accuracy", "accuracy", out_dir / PLOTS["snr"])
-        made["width"] = plot_breakdown(metrics, "defect_width", "recall_outer", "outer recall",
+        made["width"] = plot_breakdown(metrics, "defect_width", "recall_faulty", "fault recall",
                                        out_dir / PLOTS["width"])
         made["speed"] = plot_breakdown(metrics, "rpm", "accuracy", "accuracy", out_dir / PLOTS["speed"])
     if cnn_history:
@@ -160,22 +172,35 @@ def write_report(out_dir, metrics: dict, tables: dict, cnn_history: list | None 
     L.append(f"Dataset `{ds['path']}`; channel `{spec['channel']}` at {spec['fs']:g} Hz, windows of "
              f"{spec['window']} samples ({spec['window'] / spec['fs'] * 1e3:.1f} ms), hop {spec['hop']}; seed {metrics['seed']}.")
     L.append("")
-    L.append("| split | recordings | healthy | outer | windows |")
-    L.append("|---|---:|---:|---:|---:|")
+    L.append(f"Classes: {', '.join(classes)}.")
+    L.append("")
+    L.append("| split | recordings | " + " | ".join(classes) + " | windows |")
+    L.append("|---|---:|" + "---:|" * len(classes) + "---:|")
     for split, s in ds["splits"].items():
-        L.append(f"| {split} | {s['recordings']} | {s['healthy']} | {s['outer']} | {s['windows']} |")
+        pc = s.get("per_class", {})
+        L.append(f"| {split} | {s['recordings']} | " + " | ".join(str(pc.get(c, "–")) for c in classes)
+                 + f" | {s['windows']} |")
     L.append("")
-    L.append("Per-recording scores are the mean of the window probabilities of the recording; "
-             "threshold 0.5; positive class = outer-race defect. Test split only.")
+    L.append("Per-recording class probabilities are the mean of the window probabilities of the recording; "
+             "prediction = most probable class (binary: p_outer > 0.5). ROC AUC: binary outer-vs-healthy, "
+             "else one-vs-rest macro. Test split only.")
     L.append("")
-    L.append("| model | window acc | window bal. acc | rec. acc | rec. bal. acc | rec. F1 | rec. ROC AUC "
-             "| train [s] | inference [windows/s] |")
-    L.append("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+    L.append("| model | window acc | window bal. acc | window macro-F1 | rec. acc | rec. bal. acc | rec. macro-F1 "
+             "| rec. ROC AUC | train [s] | inference [windows/s] |")
+    L.append("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for name, m in metrics["models"].items():
         w, r, t = m["test"]["window"], m["test"]["recording"], m["timing"]
-        L.append(f"| {name} | {_fmt(w['accuracy'])} | {_fmt(w['balanced_accuracy'])} | {_fmt(r['accuracy'])} | "
-                 f"{_fmt(r['balanced_accuracy'])} | {_fmt(r['f1'])} | {_fmt(r['roc_auc'])} | "
-                 f"{_fmt(t['train_seconds'], 1)} | {_fmt(t['inference_windows_per_s'], 0)} |")
+        L.append(f"| {name} | {_fmt(w['accuracy'])} | {_fmt(w['balanced_accuracy'])} | {_fmt(w['macro_f1'])} | "
+                 f"{_fmt(r['accuracy'])} | {_fmt(r['balanced_accuracy'])} | {_fmt(r['macro_f1'])} | "
+                 f"{_fmt(r['roc_auc'])} | {_fmt(t['train_seconds'], 1)} | {_fmt(t['inference_windows_per_s'], 0)} |")
+    L.append("")
+    L.append("### Per-class recall (test; per recording / per window)")
+    L.append("")
+    L.append("| model | " + " | ".join(classes) + " |")
+    L.append("|---|" + "---:|" * len(classes))
+    for name, m in metrics["models"].items():
+        w, r = m["test"]["window"]["per_class_recall"], m["test"]["recording"]["per_class_recall"]
+        L.append(f"| {name} | " + " | ".join(f"{_fmt(r.get(c))} / {_fmt(w.get(c))}" for c in classes) + " |")
     L.append("")
     if metrics.get("feature_extraction_seconds") is not None:
         L.append(f"Feature extraction for the feature baselines (train + validation windows, shared): "
@@ -184,7 +209,7 @@ def write_report(out_dir, metrics: dict, tables: dict, cnn_history: list | None 
         L.append("")
     for col, key, title in (("snr_db", "accuracy", "Accuracy by SNR"),
                             ("rpm", "accuracy", "Accuracy by speed"),
-                            ("defect_width", "recall_outer", "Outer recall by defect width")):
+                            ("defect_width", "recall_faulty", "Fault recall (right class) by defect width")):
         rows = {n: m["test"]["breakdowns"].get(col) for n, m in metrics["models"].items()}
         rows = {n: b for n, b in rows.items() if b and b["bins"]}
         if not rows:
@@ -201,8 +226,8 @@ def write_report(out_dir, metrics: dict, tables: dict, cnn_history: list | None 
                 vals.append(_fmt(bb.get(key)))
             L.append(f"| {b['bin']} | {b['n']} | " + " | ".join(vals) + " |")
         if col == "defect_width":
-            L.append("| all outer | " + str(first["overall"]["n_outer"]) + " | "
-                     + " | ".join(_fmt(rows[n]["overall"]["recall_outer"]) for n in rows) + " |")
+            L.append("| all faulty | " + str(first["overall"]["n_faulty"]) + " | "
+                     + " | ".join(_fmt(rows[n]["overall"]["recall_faulty"]) for n in rows) + " |")
             L.append("| healthy (specificity) | " + str(first["overall"]["n_healthy"]) + " | "
                      + " | ".join(_fmt(rows[n]["overall"]["specificity_healthy"]) for n in rows) + " |")
         L.append("")
@@ -215,13 +240,13 @@ def write_report(out_dir, metrics: dict, tables: dict, cnn_history: list | None 
     L.append("## Plots")
     L.append("")
     titles = {"confusion": "Confusion matrices", "roc": "ROC curves", "snr": "Accuracy vs SNR",
-              "width": "Outer recall vs defect width", "speed": "Accuracy vs speed",
+              "width": "Fault recall vs defect width", "speed": "Accuracy vs speed",
               "curves": "CNN training curves"}
     for key, path in made.items():
         if path is not None:
             L.append(f"![{titles[key]}]({Path(path).name})")
             L.append("")
-    L.append("Note: the scikit-learn models are saved with joblib (a pickle); load only model folders you trust.")
+    L.append(TRUST_NOTE)
     L.append("")
     p = out_dir / "report.md"
     p.write_text("\n".join(L))

@@ -4,11 +4,11 @@
   ``test``; writes ``out_dir/<model>/`` (see :mod:`models.artifacts`), ``out_dir/metrics.json``,
   ``out_dir/report.md`` and PNG plots next to it.
 * :func:`evaluate` — metrics of a saved model on one split.
-* :func:`predict` — per-recording defect probability for the rows of a Parquet file (any
-  sampling rate: rows are resampled to the model's rate).
+* :func:`predict` — per-recording class probabilities for the rows of a Parquet file (any
+  sampling rate: rows are resampled to the model's).
 
-Security: scikit-learn model folders contain a joblib (pickle) file; :func:`evaluate` and
-:func:`predict` unpickle it.  Use them only on model folders you trust.
+Classes come from the dataset manifest (``classes``; default healthy, outer: :mod:`models.classes`).
+:func:`evaluate` and :func:`predict` load model folders: :data:`models.artifacts.TRUST_NOTE`.
 """
 from __future__ import annotations
 
@@ -25,7 +25,8 @@ from faultgen.errors import FaultgenError, ParameterError
 from . import baselines
 from .artifacts import MODEL_NAMES, CNNModel, load_model, new_model
 from .data import SPLITS, default_channel, file_columns, load_manifest, manifest_fs, read_split, split_files
-from .metrics import THRESHOLD, evaluate_probabilities, jsonable
+from .classes import manifest_classes
+from .metrics import evaluate_probabilities, jsonable, prob_columns
 from .windows import WindowSpec, make_windows
 
 DEFAULT_WINDOW = 2048
@@ -41,8 +42,10 @@ def _log(progress):
 
 def _split_summary(w) -> dict:
     rec = w.recordings
-    return {"recordings": int(len(rec)), "healthy": int((rec["label"] == 0).sum()),
-            "outer": int((rec["label"] == 1).sum()), "windows": int(len(w)),
+    first = {rid: lab for rid, lab in zip(w.recording_id[::-1], w.label[::-1])}
+    labs = np.array([first[r] for r in rec["recording_id"]], dtype=int)
+    per_class = {c: int((labs == k).sum()) for k, c in enumerate(w.classes)}
+    return {"recordings": int(len(rec)), **per_class, "per_class": per_class, "windows": int(len(w)),
             "dropped_unlabelled": int(rec.attrs.get("n_dropped_unlabelled", 0))}
 
 
@@ -123,7 +126,7 @@ def train(data_dir, model="all", out_dir="runs/default", seed: int = 0, epochs: 
         raise ParameterError("seed", seed, "must be a non-negative integer")
     log = _log(progress)
     data_dir, out_dir = Path(data_dir), Path(out_dir)
-    load_manifest(data_dir)
+    classes = manifest_classes(load_manifest(data_dir))
     tr_files = split_files(data_dir, "train")
     ch = channel or default_channel(load_manifest(data_dir), file_columns(tr_files[0]))
     batches = {"train": read_split(data_dir, "train", ch)}
@@ -138,21 +141,24 @@ def train(data_dir, model="all", out_dir="runs/default", seed: int = 0, epochs: 
     _check_disjoint(batches)
     spec = resolve_spec(data_dir, ch, window, hop, fs, batches["train"])
     log(f"channel {spec.channel!r} at {spec.fs:g} Hz, window {spec.window}, hop {spec.hop}")
-    W = {s: make_windows(b, spec, require_labels=True) for s, b in batches.items()}
+    W = {s: make_windows(b, spec, require_labels=True, classes=classes) for s, b in batches.items()}
     del batches
     for s, w in W.items():
         sm = _split_summary(w)
-        log(f"{s}: {sm['recordings']} recordings ({sm['healthy']} healthy, {sm['outer']} outer), {sm['windows']} windows")
-    if len(np.unique(W["train"].label)) < 2:
-        raise FaultgenError("the train split needs healthy and outer recordings")
+        counts = ", ".join(f"{n} {c}" for c, n in sm["per_class"].items())
+        log(f"{s}: {sm['recordings']} recordings ({counts}), {sm['windows']} windows")
+    missing = [c for c, n in _split_summary(W["train"])["per_class"].items() if n == 0]
+    if missing:
+        raise FaultgenError(f"the train split has no recordings of class(es) {missing}; classes {list(classes)} "
+                            "(manifest 'classes', default healthy/outer)")
     val = W.get("validation")
 
     feat_seconds = None
     if any(n in baselines.FEATURE_MODELS for n in names):
         t0 = time.perf_counter()
-        baselines.window_features(W["train"])
+        baselines.window_features(W["train"], families=classes)
         if val is not None:
-            baselines.window_features(val)
+            baselines.window_features(val, families=classes)
         feat_seconds = time.perf_counter() - t0
         log(f"features of train+validation windows: {feat_seconds:.1f} s")
 
@@ -167,7 +173,7 @@ def train(data_dir, model="all", out_dir="runs/default", seed: int = 0, epochs: 
     results, tables, edges, cnn_history = {}, {}, None, None
     for name in names:
         log(f"{name}: training")
-        m = new_model(name, spec, **(cnn_kw if name == "cnn" else {}))
+        m = new_model(name, spec, classes, **(cnn_kw if name == "cnn" else {}))
         m.fit(W["train"], val, seed=int(seed))
         mdir = m.save(out_dir / name)
         p_test, dt = _timed_predict(m, W["test"])
@@ -184,14 +190,15 @@ def train(data_dir, model="all", out_dir="runs/default", seed: int = 0, epochs: 
         if isinstance(m, CNNModel):
             cnn_history = m.history
             entry["history"] = m.history
-        _write_predictions(rec, mdir / "test_predictions.csv")
+        _write_predictions(rec, mdir / "test_predictions.csv", classes)
         r = res["recording"]
         log(f"{name}: trained in {m.train_seconds:.1f} s; test per recording acc {_f(r['accuracy'])}, "
-            f"balanced {_f(r['balanced_accuracy'])}, AUC {_f(r['roc_auc'])}")
+            f"balanced {_f(r['balanced_accuracy'])}, macro-F1 {_f(r['macro_f1'])}")
 
     metrics = {
         "dataset": {"path": str(data_dir), "splits": {s: _split_summary(w) for s, w in W.items()}},
-        "spec": spec.to_dict(), "seed": int(seed), "threshold": THRESHOLD,
+        "spec": spec.to_dict(), "seed": int(seed), "classes": list(classes),
+        "decision": "most probable class (binary: p_outer > 0.5)",
         "aggregation": "per recording = mean of window probabilities",
         "feature_extraction_seconds": feat_seconds,
         "cnn_settings": {k: v for k, v in cnn_kw.items() if k != "progress"} if "cnn" in names else None,
@@ -208,48 +215,47 @@ def _f(v):
     return "n/a" if v is None else f"{v:.3f}"
 
 
-def _write_predictions(rec: pd.DataFrame, path: Path):
-    cols = [c for c in ("recording_id", "label", "p_defect", "n_windows", "fault", "rpm", "snr_db",
-                        "defect_width") if c in rec]
-    df = rec[cols].copy()
-    df.insert(3, "prediction", np.where(df["p_defect"] > THRESHOLD, "outer", "healthy"))
-    df.to_csv(path, index=False)
+def _write_predictions(rec: pd.DataFrame, path: Path, classes):
+    cols = [c for c in ("recording_id", "label", *prob_columns(classes), "prediction", "n_windows", "fault",
+                        "rpm", "snr_db", "defect_width") if c in rec]
+    rec[cols].to_csv(path, index=False)
 
 
 def evaluate(model_path, data_dir, split: str = "test", channel: str | None = None) -> dict:
     """Metrics of the saved model ``model_path`` on ``split`` of ``data_dir``: per window, per
-    recording, breakdowns and inference speed.  ``channel`` reads another column than the one the
+    recording (confusion matrix, per-class recall, balanced accuracy, macro-F1), breakdowns and
+    inference speed, for the model's classes.  ``channel`` reads another column than the one the
     model was trained on (e.g. ``accel`` of real data for a model trained on simulated ``ay``).
-    Only for trusted model folders (joblib = pickle)."""
+    Only for trusted model folders (:data:`models.artifacts.TRUST_NOTE`)."""
     if split not in SPLITS:
         raise ParameterError("split", split, f"must be one of {SPLITS}")
     m = load_model(model_path)
     b = read_split(data_dir, split, channel or m.spec.channel)
-    w = make_windows(b, m.spec, require_labels=True)
+    w = make_windows(b, m.spec, require_labels=True, classes=m.classes)
     p, dt = _timed_predict(m, w)
     res, _, _ = evaluate_probabilities(w, p)
     out = {"model": m.name, "model_path": str(model_path), "data": str(data_dir), "split": split,
-           "spec": m.spec.to_dict(), "counts": _split_summary(w), **res,
+           "spec": m.spec.to_dict(), "classes": list(m.classes), "counts": _split_summary(w), **res,
            "timing": {"inference_seconds": dt, "inference_windows_per_s": len(w) / dt if dt > 0 else None}}
     return jsonable(out)
 
 
 def predict(model_path, parquet_file, channel: str | None = None) -> pd.DataFrame:
-    """``DataFrame(recording_id, p_defect, prediction)`` for every row of ``parquet_file``.
+    """``DataFrame(recording_id, p_<class>…, prediction)`` for every row of ``parquet_file``.
 
-    ``p_defect`` = mean of the window probabilities of the recording; ``prediction`` is
-    ``'outer'`` when ``p_defect > 0.5`` else ``'healthy'``.  Rows at another sampling rate are
+    ``p_<class>`` = mean of the window probabilities of the recording, one column per class of
+    the model; ``prediction`` = the most probable class.  Rows at another sampling rate are
     resampled to the model's.  ``channel`` overrides the model's channel (e.g. ``accel``).
-    Only for trusted model folders (joblib = pickle).
+    Only for trusted model folders (:data:`models.artifacts.TRUST_NOTE`).
     """
     from .data import read_files
     from .metrics import per_recording
 
     m = load_model(model_path)
     b = read_files(parquet_file, channel=channel or m.spec.channel)
-    w = make_windows(b, m.spec, require_labels=False)
+    w = make_windows(b, m.spec, require_labels=False, classes=m.classes)
     p = m.predict_proba(w)
-    rec = per_recording(w.recording_id, w.label, p)
-    return pd.DataFrame({"recording_id": rec["recording_id"].astype(str),
-                         "p_defect": rec["p_defect"].astype(float),
-                         "prediction": np.where(rec["p_defect"] > THRESHOLD, "outer", "healthy")})
+    rec = per_recording(w.recording_id, w.label, p, classes=m.classes)
+    out = rec[["recording_id", *prob_columns(m.classes), "prediction"]].copy()
+    out["recording_id"] = out["recording_id"].astype(str)
+    return out

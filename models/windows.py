@@ -4,7 +4,9 @@ A model is trained on windows of ``window`` samples (start every ``hop`` samples
 at one sampling rate ``fs``.  :func:`make_windows` turns a :class:`models.data.RowBatch` into such
 windows: rows recorded at another rate are resampled (:func:`resample`, polyphase with a rational
 approximation of ``fs / fs_row``), and every window keeps its recording's id, label, shaft speed and
-BPFO order (BPFO / shaft frequency) for the order features.
+characteristic orders (BPFO, BPFI, BSF, FTF as multiples of the shaft frequency) for the order
+features and the classical diagnoser, and a class index into the model's class list
+(:func:`models.classes.class_index`).
 """
 from __future__ import annotations
 
@@ -17,6 +19,11 @@ import pandas as pd
 from scipy import signal as _sig
 
 from faultgen.errors import FaultgenError, ParameterError
+
+from .classes import DEFAULT_CLASSES, class_index, check_classes
+
+#: Characteristic frequencies carried per window, as orders of the shaft frequency.
+ORDER_NAMES = ("bpfo", "bpfi", "bsf", "ftf")
 
 #: Largest denominator of the resampling ratio and the largest relative rate error accepted.
 MAX_DENOMINATOR = 1000
@@ -57,9 +64,11 @@ class WindowSpec:
 class Windows:
     """Windows of many recordings.
 
-    ``X`` [n, window] float32; per window: ``recording_id``, ``label`` (0/1/-1), ``rpm``,
-    ``bpfo_order``; ``recordings`` = one row per recording (metadata + ``n_windows``), in input
-    order.  ``cache`` holds derived arrays (features) keyed by the deriving code.
+    ``X`` [n, window] float32; per window: ``recording_id``, ``label`` (index into ``classes``,
+    -1 for a recording of no listed class), ``rpm``, ``bpfo_order`` and ``orders`` [n, 4]
+    (:data:`ORDER_NAMES` per shaft revolution, NaN where neither the row's ``*_hz`` column nor the
+    bearing geometry gives it); ``recordings`` = one row per recording (metadata + ``n_windows``),
+    in input order.  ``cache`` holds derived arrays (features) keyed by the deriving code.
     """
 
     X: np.ndarray
@@ -69,7 +78,13 @@ class Windows:
     bpfo_order: np.ndarray
     spec: WindowSpec
     recordings: pd.DataFrame
+    orders: np.ndarray | None = None
+    classes: tuple = DEFAULT_CLASSES
     cache: dict = field(default_factory=dict, repr=False)
+
+    def __post_init__(self):
+        if self.orders is None:
+            self.orders = np.column_stack([self.bpfo_order] + [np.full(len(self.bpfo_order), np.nan)] * 3)
 
     def __len__(self) -> int:
         return int(self.X.shape[0])
@@ -83,7 +98,16 @@ class Windows:
         keep_ids = pd.unique(self.recording_id[mask])
         rec = self.recordings[self.recordings["recording_id"].isin(keep_ids)].reset_index(drop=True)
         return Windows(self.X[mask], self.recording_id[mask], self.label[mask], self.rpm[mask],
-                       self.bpfo_order[mask], self.spec, rec)
+                       self.bpfo_order[mask], self.spec, rec, self.orders[mask], self.classes)
+
+    def freqs_hz(self) -> np.ndarray:
+        """[n, 4] characteristic frequencies [Hz] (:data:`ORDER_NAMES`) of every window."""
+        return self.orders * (self.rpm / 60.0)[:, None]
+
+    def class_names(self) -> np.ndarray:
+        """Class name of every window (object array; '' for label -1)."""
+        names = np.array(list(self.classes) + [""], dtype=object)
+        return names[np.where(self.label >= 0, self.label, len(self.classes))]
 
 
 def rate_ratio(fs_in: float, fs_out: float) -> tuple[int, int]:
@@ -121,6 +145,28 @@ def bpfo_order_of(row) -> float:
     return float("nan")
 
 
+def orders_of(row) -> tuple:
+    """(BPFO, BPFI, BSF, FTF) / shaft frequency of a row: from its ``*_hz`` columns and ``rpm``,
+    else from the bearing geometry (ball count n, ball / pitch diameter d / D, contact angle α:
+    BPFO = n/2 (1 - γ), BPFI = n/2 (1 + γ), BSF = D/(2d) (1 - γ²), FTF = (1 - γ)/2, γ = d/D cos α);
+    NaN where neither is available."""
+    fr = float(row["rpm"]) / 60.0 if _finite_pos(row.get("rpm")) else float("nan")
+    n, d, dp = row.get("n_balls"), row.get("ball_diameter"), row.get("pitch_diameter")
+    a = row.get("contact_angle")
+    a = 0.0 if a is None or not np.isfinite(a) else float(a)
+    geo = _finite_pos(n) and _finite_pos(d) and _finite_pos(dp)
+    g = float(d) / float(dp) * math.cos(a) if geo else float("nan")
+    from_geo = {"bpfo": float(n) / 2 * (1 - g) if geo else float("nan"),
+                "bpfi": float(n) / 2 * (1 + g) if geo else float("nan"),
+                "bsf": float(dp) / (2 * float(d)) * (1 - g * g) if geo else float("nan"),
+                "ftf": (1 - g) / 2 if geo else float("nan")}
+    out = []
+    for name in ORDER_NAMES:
+        hz = row.get(f"{name}_hz")
+        out.append(float(hz) / fr if _finite_pos(hz) and math.isfinite(fr) else from_geo[name])
+    return tuple(out)
+
+
 def _finite_pos(v) -> bool:
     try:
         v = float(v)
@@ -129,29 +175,31 @@ def _finite_pos(v) -> bool:
     return math.isfinite(v) and v > 0
 
 
-def make_windows(batch, spec: WindowSpec, require_labels: bool = False) -> Windows:
+def make_windows(batch, spec: WindowSpec, require_labels: bool = False, classes=None) -> Windows:
     """Cut every recording of ``batch`` (a :class:`models.data.RowBatch`) into windows of ``spec``.
 
     Rows whose ``fs`` differs from ``spec.fs`` are resampled first.  FaultgenError (naming the
     recording) for a recording without a usable ``rpm``, without bearing data for the BPFO order,
-    with no ``fs``, or shorter than one window.  ``require_labels=True`` drops rows labelled other
-    than 0/1 (counted in ``recordings.attrs['n_dropped_unlabelled']``).
+    with no ``fs``, or shorter than one window.  ``classes`` (default healthy, outer) gives each
+    window its class index (:func:`models.classes.class_index`); ``require_labels=True`` drops rows
+    of no listed class (counted in ``recordings.attrs['n_dropped_unlabelled']``).
     """
     from faultgen.analysis.features import window_signal
 
+    classes = check_classes(DEFAULT_CLASSES if classes is None else classes)
     meta = batch.meta
     dup = meta["recording_id"][meta["recording_id"].duplicated()].unique()
     if len(dup):
         raise FaultgenError(f"recording ids must be unique, but {list(dup[:3])} occur more than once "
                             "(windows are aggregated per recording id)")
     n_dropped = 0
-    xs, ids, labels, rpms, orders, nwin = [], [], [], [], [], []
+    xs, ids, labels, rpms, orders, allorders, nwin = [], [], [], [], [], [], []
     keep_rows = []
     for i, sig in enumerate(batch.signals):
         row = meta.iloc[i].to_dict()
         rid = row["recording_id"]
-        label = int(row["label"])
-        if require_labels and label not in (0, 1):
+        label = class_index(row, classes)
+        if require_labels and label < 0:
             n_dropped += 1
             continue
         if not _finite_pos(row.get("rpm")):
@@ -177,13 +225,15 @@ def make_windows(batch, spec: WindowSpec, require_labels: bool = False) -> Windo
         labels.append(np.full(k, label, dtype=np.int64))
         rpms.append(np.full(k, float(row["rpm"])))
         orders.append(np.full(k, order))
+        allorders.append(np.tile(np.array(orders_of(row), dtype=float), (k, 1)))
         nwin.append(k)
         keep_rows.append(i)
     if not xs:
-        raise FaultgenError("no recordings to window" + (" (none labelled healthy/outer)" if n_dropped else ""))
+        raise FaultgenError("no recordings to window" + (f" (none of the classes {list(classes)})" if n_dropped else ""))
     rec = meta.iloc[keep_rows].reset_index(drop=True).copy()
     rec["n_windows"] = nwin
     rec["bpfo_order"] = [o[0] for o in orders]
     rec.attrs["n_dropped_unlabelled"] = n_dropped
     return Windows(np.ascontiguousarray(np.concatenate(xs), dtype=np.float32), np.concatenate(ids),
-                   np.concatenate(labels), np.concatenate(rpms), np.concatenate(orders), spec, rec)
+                   np.concatenate(labels), np.concatenate(rpms), np.concatenate(orders), spec, rec,
+                   np.concatenate(allorders), tuple(classes))

@@ -171,7 +171,8 @@ def test_save_load_round_trip_identical_predictions(dataset, tmp_path):
         te.cache.clear()
         q = load_model(tmp_path / name).predict_proba(te)
         np.testing.assert_array_equal(p, q, err_msg=name)
-        assert p.shape == (len(te),) and np.all((p >= 0) & (p <= 1))
+        assert p.shape == (len(te), 2) and np.all((p >= 0) & (p <= 1))
+        np.testing.assert_allclose(p.sum(axis=1), 1.0, err_msg=name)
 
 
 def test_cnn_estimator_api_and_validation(tmp_path):
@@ -182,15 +183,20 @@ def test_cnn_estimator_api_and_validation(tmp_path):
     clf = CNNClassifier(window=256, epochs=3, batch_size=8, patience=1, seed=0).fit(X, y, X[::3], y[::3])
     assert 1 <= len(clf.history_) <= 3 and {"train_loss", "val_loss", "train_acc", "val_acc"} <= set(clf.history_[0])
     assert clf.predict_proba(X).shape == (40, 2) and set(clf.predict(X)) <= {0, 1}
+    assert list(clf.classes_) == [0, 1]
     clf.save(tmp_path / "c")
     np.testing.assert_array_equal(CNNClassifier.load(tmp_path / "c").predict_proba(X), clf.predict_proba(X))
-    for kw, field in (({"epochs": 0}, "epochs"), ({"lr": -1.0}, "lr"), ({"window": 64}, "window"),
+    # the constructor stores parameters only; fit validates them and names the field
+    for kw, field in (({"epochs": 0}, "epochs"), ({"lr": -1.0}, "lr"), ({"window": 0}, "window"),
                       ({"batch_size": 2.5}, "batch_size"), ({"patience": 0}, "patience"),
-                      ({"dropout": 1.5}, "dropout"), ({"seed": -1}, "seed")):
+                      ({"dropout": 1.5}, "dropout"), ({"seed": -1}, "seed"),
+                      ({"window": 128, "first_kernel": 256}, "first_kernel")):
+        est = CNNClassifier(**kw)
+        assert est.get_params()[next(iter(kw))] == kw[next(iter(kw))]
         with pytest.raises(ParameterError) as e:
-            CNNClassifier(**kw)
+            est.fit(X, y)
         assert e.value.field == field
-    with pytest.raises(ParameterError):
+    with pytest.raises(ValueError):
         clf.predict_proba(np.zeros((3, 128), np.float32))
 
 
@@ -251,11 +257,13 @@ def test_predict_resamples_other_rate(run, dataset, tmp_path):
     for name in ("logreg", "cnn", "envelope"):
         at40 = predict(out / name, f40)
         at20 = pd.concat([predict(out / name, f) for f in f20], ignore_index=True)
-        assert list(at40.columns) == ["recording_id", "p_defect", "prediction"]
+        assert list(at40.columns) == ["recording_id", "p_healthy", "p_outer", "prediction"]
         assert list(at40["recording_id"]) == [r["recording_id"] for r in rows] == list(at20["recording_id"])
-        assert at40["p_defect"].between(0, 1).all()
+        assert at40["p_outer"].between(0, 1).all()
+        np.testing.assert_allclose(at40["p_healthy"] + at40["p_outer"], 1.0)
+        assert (at40["prediction"] == np.where(at40["p_outer"] > 0.5, "outer", "healthy")).all()
         # 20 kHz -> 40 kHz -> back to 20 kHz inside predict: nearly the same signal, same decisions
-        assert np.max(np.abs(at40["p_defect"] - at20["p_defect"])) < 0.2, name
+        assert np.max(np.abs(at40["p_outer"] - at20["p_outer"])) < 0.2, name
         assert (at40["prediction"] == at20["prediction"]).mean() >= 0.75, name
 
 
@@ -288,7 +296,7 @@ def test_cli_predict_evaluate_and_errors(run, dataset, tmp_path, capsys):
     f = sorted((dataset / "data").glob("test-*.parquet"))[0]
     assert main(["predict", "--model", str(out / "forest"), "--input", str(f)]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
-    assert lines[0] == "recording_id,p_defect,prediction" and len(lines) == 1 + SPLITS["test"] // 2
+    assert lines[0] == "recording_id,p_healthy,p_outer,prediction" and len(lines) == 1 + SPLITS["test"] // 2
     csv = tmp_path / "pred.csv"
     assert main(["predict", "--model", str(out / "envelope"), "--input", str(f), "--out", str(csv)]) == 0
     assert len(pd.read_csv(csv)) == SPLITS["test"] // 2

@@ -2,13 +2,14 @@
 
 :func:`evaluate_real` imports the real recordings (:func:`faultgen.realdata.folder.import_realdata`),
 brings them to a common band per source and to each model's rate (:mod:`models.sim2real.rates`),
-scores every model per window and per recording (mean window probability, threshold 0.5) in the
+scores every model per window and per recording (``p_defect`` = 1 - p_healthy, mean window
+probability, threshold 0.5; models with more classes than healthy/outer included) in the
 groups of :func:`faultgen.realdata.folder.group_members`, and writes ``real_metrics.json``,
 ``real_report.md`` (:mod:`models.sim2real.report`) and PNG plots (:mod:`models.sim2real.plots`).
 
 Expert baseline (no training)
 -----------------------------
-``expert``: :class:`faultgen.analysis.kurtogram.EnvelopeBaseline` with the fixed
+``expert``: :class:`models.diagnoser.ClassicalDiagnoser` (healthy vs outer) with the fixed
 :data:`faultgen.analysis.kurtogram.PHYSICS_THRESHOLD` (kurtogram band, squared envelope spectrum, BPFO
 harmonics over background > 5) on windows of ``expert_window_s`` = 1 s (the record length the
 threshold was calibrated for) at the common rate, hop half a window; per recording the mean window
@@ -26,7 +27,8 @@ import pandas as pd
 from faultgen.errors import FaultgenError
 from faultgen.realdata.folder import group_members, import_realdata, recording_role
 
-from ..artifacts import CONFIG_FILE, MODEL_NAMES, EnvelopeModel, load_model
+from ..artifacts import CONFIG_FILE, MODEL_NAMES, DiagnoserModel, load_model
+from ..classes import HEALTHY
 from ..metrics import THRESHOLD, classification_metrics, jsonable
 from ..windows import WindowSpec, make_windows
 from .plots import PLOTS, plot_envelope_spectra, plot_per_recording, plot_score_distributions
@@ -54,20 +56,17 @@ def saved_models(run_dir: Path, names) -> list[str]:
     return names
 
 
-def expert_model(fs: float, window_s: float = EXPERT_WINDOW_S, shortest: int | None = None) -> EnvelopeModel:
-    """The untrained expert baseline: :class:`EnvelopeBaseline` with ``PHYSICS_THRESHOLD`` on windows
-    of ``window_s`` (shortened to the shortest record, ``shortest`` samples at ``fs``) at ``fs``."""
+def expert_model(fs: float, window_s: float = EXPERT_WINDOW_S, shortest: int | None = None) -> DiagnoserModel:
+    """The untrained expert baseline: the classical diagnoser (healthy vs outer) with the fixed
+    ``PHYSICS_THRESHOLD`` on windows of ``window_s`` (shortened to the shortest record,
+    ``shortest`` samples at ``fs``) at ``fs``."""
     from faultgen.analysis.kurtogram import PHYSICS_THRESHOLD
 
     window = max(128, int(round(window_s * fs)))
     if shortest is not None:
         window = max(128, min(window, int(shortest)))
     spec = WindowSpec("accel", float(fs), window, max(1, window // 2))
-    m = EnvelopeModel(EXPERT, spec)
-    m.est.threshold = PHYSICS_THRESHOLD
-    m.est.threshold_ = PHYSICS_THRESHOLD
-    m.info = {"threshold": PHYSICS_THRESHOLD, "fitted_on": "nothing (fixed physics threshold)"}
-    return m
+    return DiagnoserModel(EXPERT, spec).fixed({"outer": PHYSICS_THRESHOLD})
 
 
 def _group_metrics(w_ids, w_y, w_p, rec: pd.DataFrame, members: dict) -> dict | None:
@@ -87,9 +86,12 @@ def _evaluate_one(name, model, rows, groups, cache) -> tuple[dict, dict]:
         w = make_windows(rows_to_batch(rows), spec, require_labels=False)
         cache[spec] = (w, audit_rates(rows, w, spec))
     w, audit = cache[spec]
-    p = np.asarray(model.predict_proba(w), dtype=float)
-    if p.shape != (len(w),):
-        raise FaultgenError(f"model {name!r} returned {p.shape} probabilities for {len(w)} windows")
+    P = np.asarray(model.predict_proba(w), dtype=float)
+    if P.shape != (len(w), len(model.classes)):
+        raise FaultgenError(f"model {name!r} returned {P.shape} probabilities for {len(w)} windows")
+    if HEALTHY not in model.classes:
+        raise FaultgenError(f"model {name!r} has no {HEALTHY!r} class {list(model.classes)}: no defect score")
+    p = 1.0 - P[:, list(model.classes).index(HEALTHY)]  # p_defect: any fault
     df = pd.DataFrame({"recording_id": w.recording_id.astype(str), "p": p})
     g = df.groupby("recording_id", sort=False)["p"]
     rec = pd.DataFrame({"p_defect": g.mean(), "n_windows": g.size(),
@@ -99,7 +101,8 @@ def _evaluate_one(name, model, rows, groups, cache) -> tuple[dict, dict]:
     res = {"kind": model.kind if name != EXPERT else "physics (untrained)",
            "spec": spec.to_dict(), "evaluated_channel": "accel",
            "trained_channel": spec.channel if name != EXPERT else None,
-           "threshold": getattr(getattr(model, "est", None), "threshold_", None),
+           "classes": list(model.classes),
+           "threshold": (getattr(getattr(model, "est", None), "thresholds_", None) or {}).get("outer"),
            "groups": {}, "rate_audit": audit}
     for gname, members in groups.items():
         if gname == "other":
@@ -181,7 +184,7 @@ def evaluate_real(run_dir, realdata_dir, out_dir=None, models=None, dataset_dir=
             if any(r.get("dataset") == "cwru" for r in hrows) else min(float(r["fs"]) for r in hrows)
         shortest = min(int(np.ceil(np.asarray(r["accel"]).size * fs_e / float(r["fs"]))) - 1 for r in hrows)
         em = expert_model(fs_e, expert_window_s, shortest)
-        log(f"{EXPERT}: {em.spec.window} samples at {em.spec.fs:g} Hz, threshold {em.est.threshold_:g}")
+        log(f"{EXPERT}: {em.spec.window} samples at {em.spec.fs:g} Hz, thresholds {em.est.thresholds_}")
         results[EXPERT], win_tables[EXPERT] = _evaluate_one(EXPERT, em, hrows, groups, cache)
 
     recordings = []
@@ -206,7 +209,7 @@ def evaluate_real(run_dir, realdata_dir, out_dir=None, models=None, dataset_dir=
             "note": "rows of one source are resampled to one common rate first (common analog band), "
                     "then by models.windows to each model's rate; rate_audit lists both steps",
         },
-        "expert": {"method": "EnvelopeBaseline(threshold=PHYSICS_THRESHOLD)",
+        "expert": {"method": "ClassicalDiagnoser(thresholds={'outer': PHYSICS_THRESHOLD})",
                    "window_s": expert_window_s} if expert else None,
         "groups": {k: v for k, v in groups.items()},
         "recordings": recordings,

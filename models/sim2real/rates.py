@@ -24,6 +24,9 @@ from faultgen.errors import FaultgenError
 from ..data import META_COLUMNS, RowBatch
 from ..windows import WindowSpec, rate_ratio, resample
 
+#: Characteristic frequencies carried to the models (the classical diagnoser reads them).
+FREQ_COLUMNS = ("bpfo_hz", "bpfi_hz", "bsf_hz", "ftf_hz")
+
 
 # -- rates ----------------------------------------------------------------------------------------------
 def harmonize_rates(rows, common_fs="min") -> list[dict]:
@@ -56,10 +59,11 @@ def harmonize_rates(rows, common_fs="min") -> list[dict]:
 
 def rows_to_batch(rows) -> RowBatch:
     """A :class:`models.data.RowBatch` of the ``accel`` channel of row dicts (as read_files makes)."""
-    meta = pd.DataFrame([{c: r.get(c) for c in META_COLUMNS} for r in rows])
+    cols = tuple(META_COLUMNS) + tuple(c for c in FREQ_COLUMNS if c not in META_COLUMNS)
+    meta = pd.DataFrame([{c: r.get(c) for c in cols} for r in rows])
     meta["recording_id"] = meta["recording_id"].astype(str)
     meta["label"] = pd.to_numeric(meta["label"], errors="coerce").fillna(-1).astype(int)
-    for c in ("fs", "rpm", "bpfo_hz", "ball_diameter", "pitch_diameter", "contact_angle",
+    for c in ("fs", "rpm", *FREQ_COLUMNS, "ball_diameter", "pitch_diameter", "contact_angle",
               "defect_width", "snr_db", "n_balls", "duration", "seed"):
         meta[c] = pd.to_numeric(meta[c], errors="coerce").astype(float)
     return RowBatch(meta, [np.asarray(r["accel"], dtype=np.float32) for r in rows], "accel")
