@@ -377,7 +377,7 @@ class CNNClassifier(ClassifierMixin, BaseEstimator):
         params = self.get_params()
         params["window"] = self.window_
         cfg.update({"kind": cfg.get("kind", "cnn"), "format_version": cfg.get("format_version", FORMAT_VERSION),
-                    "params": params, "classes": self.classes_.tolist(),
+                    "params": params, "estimator_classes": self.classes_.tolist(),
                     "history": self.history_, "best_epoch": self.best_epoch_,
                     "fit_seconds": self.fit_seconds_, "torch_version": torch.__version__})
         (d / CONFIG_FILE).write_text(json.dumps(cfg, indent=2))
@@ -392,7 +392,7 @@ class CNNClassifier(ClassifierMixin, BaseEstimator):
         try:
             cfg = json.loads((d / CONFIG_FILE).read_text())
             params = dict(cfg["params"])
-            classes = np.asarray(cfg["classes"])
+            classes = np.asarray(cfg["estimator_classes"])
         except FileNotFoundError:
             raise FaultgenError(f"{d / CONFIG_FILE} not found: not a saved CNN model folder") from None
         except (OSError, UnicodeDecodeError, json.JSONDecodeError, KeyError, TypeError, ValueError) as e:
@@ -404,7 +404,7 @@ class CNNClassifier(ClassifierMixin, BaseEstimator):
         except ParameterError as e:
             raise FaultgenError(f"{d / CONFIG_FILE} has invalid parameters: {e}") from None
         if classes.ndim != 1 or len(classes) < 2:
-            raise FaultgenError(f"{d / CONFIG_FILE}: classes {cfg['classes']!r} must list at least two classes")
+            raise FaultgenError(f"{d / CONFIG_FILE}: estimator_classes {classes.tolist()!r} must list at least two classes")
         wpath = d / WEIGHTS_FILE
         if not wpath.is_file():
             raise FaultgenError(f"{wpath} not found: the CNN weights are missing")
