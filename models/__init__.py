@@ -3,19 +3,19 @@
 Public API
 ----------
 * :func:`models.train.train` — train one or all models on ``DIR/data/{train,validation,test}``
-  shards, write ``out_dir/<model>/`` plus ``metrics.json``, ``report.md`` and PNG plots.
+  shards for the manifest's ``classes`` (default healthy, outer), write ``out_dir/<model>/`` plus
+  ``metrics.json``, ``report.md`` and PNG plots.
 * :func:`models.train.evaluate` — metrics of a saved model on one split of a dataset.
-* :func:`models.train.predict` — per-recording defect probability for the rows of one Parquet file.
+* :func:`models.train.predict` — per-recording class probabilities (``p_<class>``) for the rows of
+  one Parquet file.
 * :func:`models.artifacts.load_model` — load a saved model folder.
-* :class:`models.cnn.CNNClassifier` — the torch estimator on raw windows.
-* :func:`models.baselines.make_pipeline` — the scikit-learn feature pipelines
-  (``logreg``, ``forest``, ``gboost``).
+* scikit-learn estimators: :class:`models.cnn.CNNClassifier` (torch, raw windows),
+  :class:`models.diagnoser.ClassicalDiagnoser` (kurtogram + squared envelope spectrum, training-free
+  but for its thresholds), :func:`models.baselines.make_pipeline` (``logreg``, ``forest``,
+  ``gboost`` feature pipelines).
 
-Model names: ``cnn``, ``logreg``, ``forest``, ``gboost``, ``envelope`` (:data:`MODEL_NAMES`).
-
-Security note: scikit-learn models are stored with joblib, which is a pickle — loading one runs
-code from the file.  Load only model folders you trust.  CNN weights are read with
-``torch.load(weights_only=True)`` and the envelope baseline is plain JSON.
+Model names: ``cnn``, ``logreg``, ``forest``, ``gboost``, ``envelope`` (the classical diagnoser)
+(:data:`MODEL_NAMES`).  Loading model folders: :data:`models.artifacts.TRUST_NOTE`.
 """
 
 # The names live in models.artifacts so that nothing depends on this file being executed (an
