@@ -144,3 +144,17 @@ def test_cnn_multiclass_pipeline_gridsearch_predefined_split(packed):
     assert list(clf.classes_) == sorted(set(y)) and clf.net_[-1].out_features == 4
     assert clf.predict_proba(Xvs).shape == (len(Xvs), 4)
     assert cross_val_score(clone(clf), Xs, y, cv=2).shape == (2,)
+
+
+def test_binary_diagnoser_keeps_the_envelope_score_and_physics_threshold(packed):
+    """Healthy vs outer: the outer family score is :func:`envelope_bpfo_score`, so the calibrated
+    PHYSICS_THRESHOLD keeps its meaning (the untrained expert baseline of sim2real)."""
+    from faultgen.analysis.kurtogram import PHYSICS_THRESHOLD, EnvelopeBaseline
+
+    (X, y), _ = packed
+    keep = np.isin(y, ["healthy", "outer"])
+    X, y = X[keep], y[keep]
+    est = ClassicalDiagnoser(fs=fab.FS).set_fixed(["healthy", "outer"], {"outer": PHYSICS_THRESHOLD})
+    old = EnvelopeBaseline(threshold=PHYSICS_THRESHOLD).fit(X[:, 5:], None, fs=fab.FS, bpfo=X[:, 1])
+    np.testing.assert_allclose(est.predict_proba(X)[:, 1], old.predict_proba(X[:, 5:])[:, 1], rtol=1e-9)
+    assert est.score(X, y) >= 0.75
