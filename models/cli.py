@@ -116,7 +116,8 @@ def register(sub):
         formatter_class=fmt,
         description="Columns: recording_id, p_<class> for every class of the model (mean window\n"
                     "probability), prediction (the most probable class). Rows at another sampling rate are\n"
-                    "resampled to the model's. Every row needs rpm and bpfo_hz (or bearing geometry).\n\n"
+                    "resampled to the model's. Every row needs rpm and bpfo_hz (or bearing geometry); models\n"
+                    "with inner / ball classes also bpfi_hz, bsf_hz, ftf_hz (or the geometry).\n\n"
                     + TRUST)
     s.add_argument("--model", required=True, metavar="runs/NAME/MODEL", help="a model folder written by train")
     s.add_argument("--input", required=True, metavar="FILE.parquet", help="rows in faultgen's row schema")
