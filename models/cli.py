@@ -117,7 +117,8 @@ def register(sub):
         description="Columns: recording_id, p_<class> for every class of the model (mean window\n"
                     "probability), prediction (the most probable class). Rows at a higher sampling rate are\n"
                     "resampled to the model's; lower rates are refused unless --allow-resample. Every row\n"
-                    "needs rpm and bpfo_hz (or bearing geometry).\n\n"
+                    "needs rpm and bpfo_hz (or bearing geometry); models with inner / ball classes also\n"
+                    "bpfi_hz, bsf_hz, ftf_hz (or the geometry).\n\n"
                     + TRUST)
     s.add_argument("--model", required=True, metavar="runs/NAME/MODEL", help="a model folder written by train")
     s.add_argument("--input", required=True, metavar="FILE.parquet", help="rows in faultgen's row schema")
