@@ -14,7 +14,13 @@ from faultgen.physics.scenario import Scenario
     (dict(fault="outer", defect_width=6e-3), "defect_width"),   # wider than the 13.5 mm? no: 6 mm < spacing
     (dict(fault="outer", defect_width=20e-3), "defect_width"),
     (dict(fault="outer", defect_depth=0.0), "defect_depth"),
-    (dict(fault="inner"), "fault"),
+    (dict(fault="cage"), "fault"),
+    (dict(fault="outer+inner"), "fault"),  # kinds must be sorted: 'inner+outer'
+    (dict(fault="inner", inner_defect_width=8e-3), "inner_defect_width"),  # wider than the ball
+    (dict(fault="inner", inner_defect_depth=0.0), "inner_defect_depth"),
+    (dict(fault="ball", ball_defect_width=5e-3), "ball_defect_width"),  # wider than the ball radius
+    (dict(fault="ball", defect_ball=9), "defect_ball"),  # the paper bearing has balls 0..8
+    (dict(fault="ball+inner", defect_ball=1.0), "defect_ball"),
     (dict(integrator="rk4", dt=1e-5, fs=200000.0), "fs"),
     (dict(fs=5e6), "fs"),
     (dict(duration=0.0), "duration"),

@@ -28,15 +28,51 @@ kernels compile once):
 
 Bearing record (:data:`BEARING_DTYPE`): ``kb`` Hertz constant k_b [N/m^1.5], ``cr`` radial
 clearance C_r [m], ``omega_c`` cage speed [rad/s], ``theta0`` cage angle at phi = 0 [rad], ``lam``
-Hunt–Crossley lubricant damping factor lambda [s/m], ``ball_radius`` r [m]; ``ix``, ``iy``,
+Hunt–Crossley lubricant damping factor lambda [s/m], ``ball_radius`` r [m], ``r_inner``/``r_outer``
+the groove-bottom raceway radii R_i, R_o [m]; ``ix``, ``iy``,
 ``hx``, ``hy``: DOF indices of the inner ring (shaft station) and of the housing (-1 = rigid
 ground); ``nballs`` Z; ``defect_start``/``defect_stop`` the slice of the defect table.
 
 Defect record (:data:`DEFECT_DTYPE`): ``kind`` (DEFECT_NONE rows are ignored), ``profile``
 (PROFILE_RECTANGULAR = eqs. 9–10, PROFILE_GEOMETRIC = ball over the edges), ``angle0`` the
-spall's start angle at phi = 0 [rad] in the frame that carries it, ``speed`` that frame's angular
-speed [rad/s] (outer ring: 0), ``span`` its angular extent [rad], ``cd`` the extra deflection
-C_d of the rectangular profile [m], ``width`` W and ``depth`` H [m].
+spall's leading-edge angle at phi = 0 [rad] in the frame that carries it, ``speed`` that frame's
+angular speed [rad/s], ``span`` its angular extent [rad], ``cd`` the extra deflection C_d of the
+rectangular profile [m], ``width`` W and ``depth`` H [m]; per kind:
+
+* DEFECT_OUTER: frame = outer ring (speed 0); ball j is over the spall while
+  ``theta_j - angle0`` (mod 2 pi) < span, span = W / R_o.
+* DEFECT_INNER: frame = inner ring (speed Omega, the spall turns with the shaft); ball j is
+  over it while ``theta_j - (angle0 + Omega phi)`` (mod 2 pi) < span, span = W / R_i.  The
+  relative angle turns at omega_c - Omega: BPFI = Z (Omega - omega_c) / 2 pi.
+* DEFECT_BALL: the spall sits on ball ``ball``; frame = that ball, spinning relative to the
+  cage at ``speed`` = omega_s (BSF = omega_s / 2 pi).  ``g = angle0 + omega_s phi`` is the angle
+  of the ball's outward radial direction past the spot's leading edge, on the ball: the spot
+  faces the outer race while g (mod 2 pi) < span and the inner race while 0 <= g - pi < span,
+  span = W / r (the same relative-angle test as a ball passing a race spall).
+  ``cd`` is C_d against the outer race, ``cd_inner`` against the inner race.
+
+Spall geometry (circles in the plane of the bearing; a spall of width W removes an arc of its
+surface and has a bottom concentric with it at depth H):
+
+* Extra approach with the ball centred over a race spall (rectangular C_d, eq. 10): the ball
+  settles on the two edges.  Outer race (kept from the first version, flat-race approximation):
+  C_d = min(H, r - sqrt(r^2 - (W/2)^2)).  Inner race, convex, edges at +-alpha = W / (2 R_i)
+  on the circle R_i: the ball centre (healthy at R_i + r) drops to R_i cos(alpha) +
+  sqrt(r^2 - R_i^2 sin^2(alpha)), so C_d = min(H, R_i (1 - cos(alpha)) + r - sqrt(r^2 - x^2)),
+  x = R_i sin(alpha): ball and race curvatures add (the race falls away under the ball).
+* Geometric inner profile: with the ball centre psi past the nearer edge (inner-ring frame),
+  the same circle–edge contact gives drop(psi) = R_i (1 - cos psi) + r - sqrt(r^2 - R_i^2 sin^2 psi),
+  capped at H; it is 0 at the edges and C_d at the centre.
+* Ball spall, spot rotated psi past its nearer edge (psi = beta = W / (2 r) at its centre), the
+  race touching the spot's edge at x = r sin(psi) from the contact normal:
+  outer race (concave, R_o > r): drop = r (1 - cos psi) - (R_o - sqrt(R_o^2 - x^2));
+  inner race (convex): drop = r (1 - cos psi) + (R_i - sqrt(R_i^2 - x^2)); each capped at H.
+  Rectangular: the centre values (psi = beta) held while the spot faces the race.
+* The depth cap H: a bottom concentric with the damaged surface at depth H is touched first on
+  the contact normal (every counter-surface here is flatter than that bottom).
+* The in-plane model has a single ball–race deflection delta_j per ball (eq. 4, both contacts
+  in series through k_b): a defect at either contact reduces delta_j by its drop.  The time
+  derivative of the drop is not added to d(delta_j)/dt (film damping term), as for the outer race.
 
 Deflection of ball j (eq. 10), with r the inner ring displacement relative to the housing:
     delta_j = r_x cos(theta_j) + r_y sin(theta_j) - C_r - beta_j C_d
@@ -57,15 +93,15 @@ PROFILE_RECTANGULAR, PROFILE_GEOMETRIC = 0, 1
 
 BEARING_DTYPE = np.dtype([
     ("kb", np.float64), ("cr", np.float64), ("omega_c", np.float64), ("theta0", np.float64),
-    ("lam", np.float64), ("ball_radius", np.float64),
+    ("lam", np.float64), ("ball_radius", np.float64), ("r_inner", np.float64), ("r_outer", np.float64),
     ("ix", np.int64), ("iy", np.int64), ("hx", np.int64), ("hy", np.int64), ("nballs", np.int64),
     ("defect_start", np.int64), ("defect_stop", np.int64),
 ], align=True)
 
 DEFECT_DTYPE = np.dtype([
-    ("kind", np.int64), ("profile", np.int64),
+    ("kind", np.int64), ("profile", np.int64), ("ball", np.int64),
     ("angle0", np.float64), ("speed", np.float64), ("span", np.float64), ("cd", np.float64),
-    ("width", np.float64), ("depth", np.float64),
+    ("cd_inner", np.float64), ("width", np.float64), ("depth", np.float64),
 ], align=True)
 
 TWO_PI = 2.0 * math.pi
@@ -125,6 +161,25 @@ def make_system(n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff
 
 
 @njit(cache=True, inline='always')
+def _drop_convex_race(r, ri, psi):
+    """Drop [m] of a ball (radius r) on the edge of an inner-race spall, its centre psi [rad]
+    past the edge: R_i (1 - cos psi) + r - sqrt(r^2 - (R_i sin psi)^2), cancellation-free."""
+    x = ri * math.sin(psi)
+    s = 0.5 * psi
+    return 2.0 * ri * math.sin(s) ** 2 + x * x / (r + math.sqrt(max(r * r - x * x, 0.0)))
+
+
+@njit(cache=True, inline='always')
+def _drop_ball_spot(r, rr, psi, sign):
+    """Approach [m] of a race (radius rr; sign +1 convex inner, -1 concave outer) into a spot on
+    the ball, the spot's edge psi [rad] from the contact normal:
+    r (1 - cos psi) + sign (rr - sqrt(rr^2 - (r sin psi)^2)), cancellation-free."""
+    x = r * math.sin(psi)
+    s = 0.5 * psi
+    return 2.0 * r * math.sin(s) ** 2 + sign * x * x / (rr + math.sqrt(max(rr * rr - x * x, 0.0)))
+
+
+@njit(cache=True, inline='always')
 def bearing_force(b, t, t_flag, sf, y, sy):
     """Contact force (F_x, F_y) [N] on the inner ring of bearing ``b`` of system ``sy`` (eqs. 4–10).
 
@@ -180,9 +235,12 @@ def _bearing_force(b, t, t_flag, sf, y, n, bearings, boff, bco, bso, defects):
         d = rx * cj + ry * sj - cr
         for di in range(d_start, d_stop):
             de = defects[di]
-            if de.kind == DEFECT_OUTER:
-                geometric = de.profile == PROFILE_GEOMETRIC
-                tf = t if geometric else t_flag
+            kind = de.kind
+            if kind == DEFECT_NONE:
+                continue
+            geometric = de.profile == PROFILE_GEOMETRIC
+            tf = t if geometric else t_flag
+            if kind == DEFECT_OUTER:
                 # angle of ball j past the spall's leading edge (outer ring fixed: speed 0)
                 ph = theta0 + wc * tf + off - (de.angle0 + de.speed * tf)
                 ph -= TWO_PI * math.floor(ph / TWO_PI)
@@ -196,6 +254,32 @@ def _bearing_force(b, t, t_flag, sf, y, n, bearings, boff, bco, bso, defects):
                         d -= min(drop, de.depth)
                     else:
                         d -= de.cd
+            elif kind == DEFECT_INNER:
+                # angle of ball j past the leading edge of a spall turning with the shaft
+                ph = theta0 + wc * tf + off - (de.angle0 + de.speed * tf)
+                ph -= TWO_PI * math.floor(ph / TWO_PI)
+                if ph < de.span:
+                    if geometric:
+                        psi = min(ph, de.span - ph)
+                        d -= min(_drop_convex_race(br.ball_radius, br.r_inner, psi), de.depth)
+                    else:
+                        d -= de.cd
+            elif kind == DEFECT_BALL:
+                if j == de.ball:
+                    g = de.angle0 + de.speed * tf
+                    g -= TWO_PI * math.floor(g / TWO_PI)
+                    if g < de.span:  # the spot faces the outer race
+                        if geometric:
+                            psi = min(g, de.span - g)
+                            d -= min(_drop_ball_spot(br.ball_radius, br.r_outer, psi, -1.0), de.depth)
+                        else:
+                            d -= de.cd
+                    elif g >= math.pi and g - math.pi < de.span:  # the spot faces the inner race
+                        if geometric:
+                            psi = min(g - math.pi, de.span - (g - math.pi))
+                            d -= min(_drop_ball_spot(br.ball_radius, br.r_inner, psi, 1.0), de.depth)
+                        else:
+                            d -= de.cd_inner
         if d > 0.0:
             dd = rvx * cj + rvy * sj + wc * sf * (-rx * sj + ry * cj)
             q = kb * d * math.sqrt(d) * (1.0 + lam * dd)

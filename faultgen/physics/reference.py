@@ -1,9 +1,18 @@
 """A second, independent implementation of the same equations in plain numpy, for
 ``scipy.integrate.solve_ivp``: the yardstick for the numba core in tests and benchmarks.
 
-It reads the physical matrices (M, K, C, G) and the bearing and defect records, not the core's pre-multiplied
-arrays, and evaluates eqs. 4–10 vectorized over the balls.  Integration is piecewise between
-the defect entry/exit times so that no solver step straddles a discontinuity.
+It reads the physical matrices (M, K, C, G) and the bearing and defect records, not the core's
+pre-multiplied arrays, and evaluates eqs. 4–10 vectorized over the balls.  Integration is
+piecewise between the defect entry/exit times so that no solver step straddles a discontinuity.
+
+Inner-race and ball spalls are written independently of the core: positions are taken relative
+to the spall *centre* wrapped to [-pi, pi) (the core uses the leading edge and a floor), the
+angular spans and drops are recomputed from W, H and the radii with the direct (not the
+cancellation-free) circle–edge formulas, the ball spin speed follows from the cage speed and
+the geometry, omega_s = omega_c (R_i + R_o + 2 r) / (2 r) (rolling on the outer race, contact
+angle 0), not from the record, and :func:`reference_events` finds the entry/exit times by
+bisection of sign changes instead of the closed form.  Only the spall's position at phi = 0
+(``angle0``), its kind, profile, ball index, W and H are shared inputs.
 """
 from __future__ import annotations
 
@@ -42,6 +51,74 @@ class NumpyModel:
         self.fm = sysa.fm
         self.t_flag = None  # when set, the rectangular defect switch is evaluated at this time
 
+    @staticmethod
+    def _spin(row):
+        """Ball spin speed relative to the cage: rolling without sliding on the fixed outer race."""
+        r = row["ball_radius"]
+        return row["omega_c"] * (row["r_inner"] + row["r_outer"] + 2 * r) / (2 * r)
+
+    def _centre(self, row, de, t):
+        """Inner race: angle of the spall centre at rotation time t in the fixed frame (it turns
+        with the shaft).  Ball: angle of the ball's outward radial direction from the spot centre,
+        on the ball (the spot spins past the outer-race contact when it is 0)."""
+        if de["kind"] == core.DEFECT_INNER:
+            half = de["width"] / (2 * row["r_inner"])
+            return de["angle0"] + half + self.omega * t
+        half = de["width"] / (2 * row["ball_radius"])
+        return de["angle0"] - half + self._spin(row) * t
+
+    def edge_functions(self):
+        """For every (bearing, defect, ball, edge): a smooth function of real time t whose zeros
+        are the times a ball crosses that spall edge, sin((angle(t) - edge) / 2) with angle(t)
+        the ball's (or spot's) angle relative to the spall.  For :func:`reference_events`."""
+        out = []
+        for row, _, off, defects in self.bearings:
+            wc = row["omega_c"]
+            for de in defects:
+                kind = de["kind"]
+                if kind == core.DEFECT_OUTER:
+                    half = de["width"] / (2 * row["r_outer"])
+                    for o in off:
+                        for edge in (-half, half):
+                            out.append(lambda t, o=o, e=edge, de=de, half=half:
+                                       math.sin((row["theta0"] + wc * self.phase(t)[0] + o - de["angle0"] - half - e) / 2))
+                elif kind == core.DEFECT_INNER:
+                    half = de["width"] / (2 * row["r_inner"])
+                    for o in off:
+                        for edge in (-half, half):
+                            out.append(lambda t, o=o, e=edge, de=de:
+                                       math.sin((row["theta0"] + wc * self.phase(t)[0] + o
+                                                 - self._centre(row, de, self.phase(t)[0]) - e) / 2))
+                elif kind == core.DEFECT_BALL:
+                    half = de["width"] / (2 * row["ball_radius"])
+                    for face in (0.0, math.pi):
+                        for edge in (-half, half):
+                            out.append(lambda t, e=edge + face, de=de:
+                                       math.sin((self._centre(row, de, self.phase(t)[0]) - e) / 2))
+                else:
+                    raise SimulationError(f"reference model: defect kind {kind} not implemented")
+        return out
+
+    def _inner_drop(self, row, de, rel):
+        """Drop of balls at angle ``rel`` from an inner spall centre (array), 0 outside."""
+        r, ri, w, h = row["ball_radius"], row["r_inner"], de["width"], de["depth"]
+        half = w / (2 * ri)
+        inside = np.abs(rel) < half
+        psi = half - np.abs(rel) if de["profile"] == core.PROFILE_GEOMETRIC else np.full_like(rel, half)
+        c = ri * np.cos(psi) + np.sqrt(np.maximum(r * r - (ri * np.sin(psi)) ** 2, 0.0))
+        return np.where(inside, np.minimum(ri + r - c, h), 0.0)
+
+    def _spot_drop(self, row, de, rel, rr, concave):
+        """Approach of a race (radius rr) into the ball spot, the spot centre ``rel`` from the contact normal."""
+        r, w, h = row["ball_radius"], de["width"], de["depth"]
+        half = w / (2 * r)
+        if abs(rel) >= half:
+            return 0.0
+        psi = half - abs(rel) if de["profile"] == core.PROFILE_GEOMETRIC else half
+        x = r * math.sin(psi)
+        race = rr - math.sqrt(rr * rr - x * x)
+        return min(r - r * math.cos(psi) + (-race if concave else race), h)
+
     def phase(self, t):
         """Rotation time phi(t) and speed factor (shaft-speed fluctuation)."""
         a, w, psi = self.fm
@@ -65,10 +142,22 @@ class NumpyModel:
             c, s = np.cos(theta), np.sin(theta)
             delta = rx * c + ry * s - row["cr"]                                # eq. 4
             for de in defects:
-                if de["kind"] != core.DEFECT_OUTER:
-                    raise SimulationError(f"reference model: defect kind {de['kind']} not implemented")
                 geometric = de["profile"] == core.PROFILE_GEOMETRIC
                 tf = t if (self.t_flag is None or geometric) else self.phase(self.t_flag)[0]
+                if de["kind"] == core.DEFECT_INNER:
+                    rel = _wrap(row["theta0"] + wc * tf + off - self._centre(row, de, tf))
+                    delta = delta - self._inner_drop(row, de, rel)
+                    continue
+                if de["kind"] == core.DEFECT_BALL:
+                    g = self._centre(row, de, tf)
+                    j = de["ball"]
+                    extra = (self._spot_drop(row, de, float(_wrap(g)), row["r_outer"], True)
+                             + self._spot_drop(row, de, float(_wrap(g - math.pi)), row["r_inner"], False))
+                    delta = delta.copy()
+                    delta[j] -= extra
+                    continue
+                if de["kind"] != core.DEFECT_OUTER:
+                    raise SimulationError(f"reference model: defect kind {de['kind']} not implemented")
                 ph = np.mod(row["theta0"] + wc * tf + off - de["angle0"], 2 * math.pi)
                 inside = ph < de["span"]                                       # eq. 9
                 if geometric:
@@ -102,6 +191,40 @@ class NumpyModel:
         f = (self.f_static + sf * sf * (self.f_cos * math.cos(self.omega * ph) + self.f_sin * math.sin(self.omega * ph))
              - self.K @ u - self.CG @ v + self.contact(t, u, v))
         return np.concatenate([v, self.Minv @ f])
+
+
+def _wrap(a):
+    """Angle(s) wrapped to [-pi, pi)."""
+    return np.mod(np.asarray(a) + math.pi, 2 * math.pi) - math.pi
+
+
+def reference_events(sysa, t0, t1, dt=None):
+    """Times in (t0, t1) at which a ball crosses a spall edge, found by bisection (brentq) of the
+    sign changes of :meth:`NumpyModel.edge_functions` on a grid of step ``dt`` (default: a
+    twentieth of the shortest time any edge function takes to advance by pi)."""
+    from scipy.optimize import brentq
+
+    model = NumpyModel(sysa)
+    fns = model.edge_functions()
+    if not fns:
+        return np.zeros(0)
+    if dt is None:
+        rates = [1.0]
+        for row, _, _, defects in model.bearings:
+            for de in defects:
+                rates.append(abs(row["omega_c"] - (model.omega if de["kind"] == core.DEFECT_INNER else 0.0)))
+                if de["kind"] == core.DEFECT_BALL:
+                    rates.append(model._spin(row))
+        a = float(model.fm[0])
+        dt = math.pi / (max(rates) * (1 + a)) / 20
+    grid = np.linspace(t0, t1, int(math.ceil((t1 - t0) / dt)) + 1)
+    out = []
+    for fn in fns:
+        vals = np.array([fn(t) for t in grid])
+        for i in np.nonzero(np.sign(vals[:-1]) * np.sign(vals[1:]) < 0)[0]:
+            out.append(brentq(fn, grid[i], grid[i + 1], xtol=1e-15, rtol=1e-15, maxiter=200))
+    e = np.sort(np.array(out))
+    return e[(e > t0) & (e < t1)]
 
 
 def solve_reference(sysa, y0, t_eval, method="DOP853", rtol=1e-10, atol=None, events=None):

@@ -5,6 +5,7 @@ gives the metadata columns of the Parquet row 1:1.
 """
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import asdict, dataclass, fields, replace
 
@@ -15,7 +16,11 @@ from faultgen.errors import ParameterError, check_range
 #: gravity loads the bottom, so this is the load zone ("@6" in CWRU's notation).
 LOAD_ZONE_ANGLE = 1.5 * math.pi
 
-FAULTS = ("healthy", "outer")
+#: Localized fault kinds; a scenario's ``fault`` is 'healthy' or a non-empty set of kinds, sorted
+#: and joined by '+' (e.g. 'inner+outer'): combined faults in the same (test) bearing.
+FAULT_KINDS = ("ball", "inner", "outer")
+FAULTS = ("healthy",) + tuple("+".join(c) for r in range(1, len(FAULT_KINDS) + 1)
+                              for c in itertools.combinations(FAULT_KINDS, r))
 INTEGRATORS = ("dopri", "rk4")
 PROFILES = ("rectangular", "geometric")
 
@@ -27,9 +32,14 @@ class Scenario:
     rig / disk_positions / shaft_density: the rotor (see faultgen.physics.rig).
     bearing: catalog name of both bearings; ball_diameter, pitch_diameter, n_balls, clearance
         override the test bearing's catalog values (None = catalog).
-    fault: 'healthy' or 'outer'; defect_width W, defect_depth H [m]; defect_angle: centre of the
-        spall [rad, 3 pi/2 = bottom = load zone]; defect_profile: 'rectangular' (eqs. 9–10) or
-        'geometric' (ball rolls over the edges).
+    fault: 'healthy' or a '+'-joined sorted set of 'ball', 'inner', 'outer' (e.g. 'inner+outer');
+        outer race: defect_width W, defect_depth H [m], defect_angle: centre of the spall [rad,
+        3 pi/2 = bottom = load zone]; inner race: inner_defect_width, inner_defect_depth [m],
+        inner_defect_angle: centre of the spall at t = 0 [rad] (it turns with the shaft);
+        ball: ball_defect_width, ball_defect_depth [m] of a spot on ball number defect_ball
+        (0 .. Z-1, ball j sits at cage_angle0 + 2 pi j / Z at t = 0), ball_defect_phase: angle of
+        the spot's centre from that ball's outward radial direction at t = 0 [rad];
+        defect_profile (all kinds): 'rectangular' (eqs. 9–10) or 'geometric' (over the edges).
     radial_load: extra downward load on the test bearing [N]; disk_eccentricity [m] (imbalance
         of each disk, in phase); damping_ratio: modal damping of the linearized rotor [-];
         contact_damping: Hunt–Crossley lubricant-film factor lambda [s/m]; cage_angle0 [rad].
@@ -63,6 +73,13 @@ class Scenario:
     defect_depth: float = 0.2e-3
     defect_angle: float = LOAD_ZONE_ANGLE
     defect_profile: str = "rectangular"
+    inner_defect_width: float = 1.0e-3
+    inner_defect_depth: float = 0.2e-3
+    inner_defect_angle: float = LOAD_ZONE_ANGLE
+    ball_defect_width: float = 1.0e-3
+    ball_defect_depth: float = 0.2e-3
+    defect_ball: int = 0
+    ball_defect_phase: float = 0.0
     radial_load: float = 0.0
     disk_eccentricity: float = 10e-6
     damping_ratio: float = 0.05
@@ -92,7 +109,8 @@ class Scenario:
     def __post_init__(self):
         check_range("rpm", self.rpm, 0.0, 30000.0, lo_open=True)
         if self.fault not in FAULTS:
-            raise ParameterError("fault", self.fault, f"must be one of {FAULTS}")
+            raise ParameterError("fault", self.fault, f"must be 'healthy' or a '+'-joined sorted set of {FAULT_KINDS}: "
+                                 f"one of {FAULTS}")
         if self.defect_profile not in PROFILES:
             raise ParameterError("defect_profile", self.defect_profile, f"must be one of {PROFILES}")
         if self.integrator not in INTEGRATORS:
@@ -133,7 +151,8 @@ class Scenario:
         if not isinstance(self.seed, int) or self.seed < 0:
             raise ParameterError("seed", self.seed, "must be a non-negative integer")
         b = self.test_bearing()  # validates geometry overrides
-        if self.fault == "outer":
+        kinds = self.fault_kinds
+        if "outer" in kinds:
             check_range("defect_width", self.defect_width, 0.0, 0.05, lo_open=True)
             check_range("defect_depth", self.defect_depth, 0.0, 0.05, lo_open=True)
             spacing = b.ball_spacing_angle * b.outer_race_diameter / 2
@@ -142,6 +161,27 @@ class Scenario:
                     "defect_width", self.defect_width,
                     f"must be smaller than the ball spacing on the outer race, {spacing * 1e3:.3f} mm "
                     f"(one ball at a time in the spall)")
+        if "inner" in kinds:
+            spacing = b.ball_spacing_angle * b.inner_race_diameter / 2
+            w_max = min(spacing, b.ball_diameter)
+            check_range("inner_defect_width", self.inner_defect_width, 0.0, w_max, lo_open=True, hi_open=True)
+            check_range("inner_defect_depth", self.inner_defect_depth, 0.0, 0.05, lo_open=True)
+            check_range("inner_defect_angle", self.inner_defect_angle, 0.0, 2 * math.pi)
+        if "ball" in kinds:
+            r = b.ball_diameter / 2
+            # spot narrower than the ball radius: it never faces both races (span W / r < pi)
+            check_range("ball_defect_width", self.ball_defect_width, 0.0, r, lo_open=True)
+            check_range("ball_defect_depth", self.ball_defect_depth, 0.0, r, lo_open=True, hi_open=True)
+            check_range("ball_defect_phase", self.ball_defect_phase, 0.0, 2 * math.pi)
+            if (not isinstance(self.defect_ball, int) or isinstance(self.defect_ball, bool)
+                    or not 0 <= self.defect_ball < b.n_balls):
+                raise ParameterError("defect_ball", self.defect_ball,
+                                     f"must be an integer ball index 0 .. {b.n_balls - 1}")
+
+    @property
+    def fault_kinds(self) -> tuple:
+        """The fault kinds of ``fault`` (empty for 'healthy')."""
+        return () if self.fault == "healthy" else tuple(self.fault.split("+"))
 
     def test_bearing(self) -> Bearing:
         base = get_bearing(self.bearing)

@@ -74,6 +74,8 @@ def bearing_record(b: Bearing, omega_shaft, theta0, lam):
     rec["theta0"] = theta0
     rec["lam"] = lam
     rec["ball_radius"] = b.ball_diameter / 2
+    rec["r_inner"] = b.inner_race_diameter / 2
+    rec["r_outer"] = b.outer_race_diameter / 2
     rec["ix"], rec["iy"], rec["hx"], rec["hy"] = 0, 1, -1, -1
     rec["nballs"] = b.n_balls
     return rec
@@ -86,7 +88,8 @@ def outer_defect_record(b: Bearing, centre, width, depth, profile):
     ro = b.outer_race_diameter / 2
     dphi = width / ro
     rec["kind"] = core.DEFECT_OUTER
-    rec["profile"] = core.PROFILE_GEOMETRIC if profile == "geometric" else core.PROFILE_RECTANGULAR
+    rec["ball"] = -1
+    rec["profile"] = _profile(profile)
     rec["angle0"] = (centre - dphi / 2) % (2 * math.pi)
     rec["speed"] = 0.0  # the outer ring is fixed
     rec["span"] = dphi
@@ -95,6 +98,91 @@ def outer_defect_record(b: Bearing, centre, width, depth, profile):
     rec["width"] = width
     rec["depth"] = depth
     return rec
+
+
+def _profile(profile):
+    return core.PROFILE_GEOMETRIC if profile == "geometric" else core.PROFILE_RECTANGULAR
+
+
+def inner_drop(b: Bearing, width, depth):
+    """C_d [m] of an inner-race spall of width W, depth H (see :mod:`faultgen.core.dynamics`):
+    min(H, R_i (1 - cos a) + r - sqrt(r^2 - (R_i sin a)^2)), a = W / (2 R_i)."""
+    r, ri = b.ball_diameter / 2, b.inner_race_diameter / 2
+    a = width / (2 * ri)
+    x = ri * math.sin(a)
+    return min(depth, ri * (1 - math.cos(a)) + r - math.sqrt(max(r * r - x * x, 0.0)))
+
+
+def ball_spot_drops(b: Bearing, width, depth):
+    """(C_d against the outer race, C_d against the inner race) [m] of a spot of width W, depth H
+    on a ball: r (1 - cos beta) -/+ (R - sqrt(R^2 - (r sin beta)^2)), beta = W / (2 r), capped at H."""
+    r = b.ball_diameter / 2
+    beta = width / (2 * r)
+    x = r * math.sin(beta)
+    ro, ri = b.outer_race_diameter / 2, b.inner_race_diameter / 2
+    base = r * (1 - math.cos(beta))
+    return (min(depth, base - (ro - math.sqrt(ro * ro - x * x))),
+            min(depth, base + (ri - math.sqrt(ri * ri - x * x))))
+
+
+def inner_defect_record(b: Bearing, centre, width, depth, profile, omega_shaft):
+    """Defect-table row of an inner-race spall centred at angle ``centre`` [rad] at phi = 0
+    (it turns with the shaft at ``omega_shaft`` [rad/s])."""
+    rec = np.zeros((), dtype=core.DEFECT_DTYPE)
+    ri = b.inner_race_diameter / 2
+    span = width / ri
+    rec["kind"] = core.DEFECT_INNER
+    rec["ball"] = -1
+    rec["profile"] = _profile(profile)
+    rec["angle0"] = (centre - span / 2) % (2 * math.pi)
+    rec["speed"] = omega_shaft
+    rec["span"] = span
+    rec["cd"] = inner_drop(b, width, depth)
+    rec["width"] = width
+    rec["depth"] = depth
+    return rec
+
+
+def ball_spin_speed(b: Bearing, omega_shaft, slip=0.0):
+    """Ball spin speed relative to the cage omega_s = 2 pi BSF [rad/s]; with cage slip the ball is
+    assumed to keep rolling on the (fixed) outer race, so omega_s scales with the cage: x (1 - slip)."""
+    return omega_shaft * b.frequency_factors()["bsf"] * (1.0 - slip)
+
+
+def ball_defect_record(b: Bearing, ball, phase, width, depth, profile, spin_speed):
+    """Defect-table row of a spot on ball ``ball`` spinning at ``spin_speed`` [rad/s] relative to
+    the cage.  ``phase`` [rad]: angle of the spot's centre from the ball's outward radial direction
+    at phi = 0, counted so that the centre reaches the outer-race contact at phi = phase / spin_speed
+    (and the inner-race contact half a spin later).  The core's ``angle0`` is the angle of the
+    outward direction past the spot's leading edge: span / 2 - phase."""
+    rec = np.zeros((), dtype=core.DEFECT_DTYPE)
+    span = width / (b.ball_diameter / 2)
+    rec["kind"] = core.DEFECT_BALL
+    rec["ball"] = ball
+    rec["profile"] = _profile(profile)
+    rec["angle0"] = (span / 2 - phase) % (2 * math.pi)
+    rec["speed"] = spin_speed
+    rec["span"] = span
+    rec["cd"], rec["cd_inner"] = ball_spot_drops(b, width, depth)
+    rec["width"] = width
+    rec["depth"] = depth
+    return rec
+
+
+def scenario_defects(sc: Scenario, b: Bearing, omega_shaft):
+    """The defect-table rows of the test bearing for ``sc.fault`` (a '+'-joined set of kinds)."""
+    rows = []
+    kinds = sc.fault_kinds
+    if "outer" in kinds:
+        rows.append(outer_defect_record(b, sc.defect_angle, sc.defect_width, sc.defect_depth, sc.defect_profile))
+    if "inner" in kinds:
+        rows.append(inner_defect_record(b, sc.inner_defect_angle, sc.inner_defect_width, sc.inner_defect_depth,
+                                        sc.defect_profile, omega_shaft))
+    if "ball" in kinds:
+        rows.append(ball_defect_record(b, sc.defect_ball, sc.ball_defect_phase, sc.ball_defect_width,
+                                       sc.ball_defect_depth, sc.defect_profile,
+                                       ball_spin_speed(b, omega_shaft, sc.slip)))
+    return rows
 
 
 def single_bearing_system(b: Bearing, theta0=0.0, defects=(), omega_shaft=0.0, lam=0.0):
@@ -140,8 +228,7 @@ def build_system(sc: Scenario) -> SystemArrays:
     support_b = test_b  # the left bearing is the same type, always healthy
     # bearings: left support (station 0) healthy, test bearing at the right (station S-1)
     bearings = [(support_b, 0, None)]
-    defect = (sc.defect_angle, sc.defect_width, sc.defect_depth, sc.defect_profile) if sc.fault == "outer" else None
-    bearings.append((test_b, S - 1, defect))
+    bearings.append((test_b, S - 1, scenario_defects(sc, test_b, omega)))
     zmax = max(b.n_balls for b, _, _ in bearings)
     brec = np.zeros(len(bearings), dtype=core.BEARING_DTYPE)
     boff = np.zeros((len(bearings), zmax))
@@ -152,8 +239,8 @@ def build_system(sc: Scenario) -> SystemArrays:
         brec[i]["omega_c"] *= 1.0 - sc.slip  # cage slip: the balls lag the rolling kinematics
         brec[i]["ix"], brec[i]["iy"] = red.x(st), red.y(st)
         brec[i]["defect_start"] = len(defects)
-        if de is not None:
-            defects.append(outer_defect_record(b, *de))
+        if de:
+            defects.extend(de)
         brec[i]["defect_stop"] = len(defects)
         spacing = 2 * math.pi / b.n_balls
         boff[i, : b.n_balls] = spacing * np.arange(b.n_balls)
@@ -246,9 +333,12 @@ def relax(sysa: SystemArrays, u_guess, k_guess, t_relax=0.3, zeta=0.7):
     br["theta0"] += br["omega_c"] * rotation_time(0.0, sysa.fm)
     br["omega_c"] = 0.0
     br["lam"] = 0.0
+    de = sysa.defects.copy()  # spalls on the shaft and on a ball: frozen where they are at t = 0
+    de["angle0"] += de["speed"] * rotation_time(0.0, sysa.fm)
+    de["speed"] = 0.0
     abt = np.hstack([sysa.A, -sysa.Minv @ C]).T
     system = core.make_system(n, abt, sysa.Minv.T, sysa.a_static, np.zeros(n), np.zeros(n), 0.0, np.zeros(3),
-                              br, sysa.boff, sysa.defects)
+                              br, sysa.boff, de)
     y0 = np.concatenate([u_guess, np.zeros(n)])
     atol = np.concatenate([np.full(n, 1e-12), np.full(n, 1e-9)])
     disp, _, status, _, _ = core.integrate_dopri(
@@ -305,26 +395,48 @@ def modal_damping(M, K, zeta):
     return M @ phi @ np.diag(2 * zeta * w) @ phi.T @ M
 
 
+def _crossings(base, rate, edge, p0, p1):
+    """Rotation times phi in [p0, p1] at which base + rate phi = edge (mod 2 pi), rate != 0."""
+    v0, v1 = base + rate * p0 - edge, base + rate * p1 - edge
+    lo, hi = min(v0, v1), max(v0, v1)
+    ks = np.arange(math.ceil(lo / (2 * math.pi)), math.floor(hi / (2 * math.pi)) + 1)
+    return (edge + 2 * math.pi * ks - base) / rate
+
+
 def defect_events(sysa: SystemArrays, t0, t1) -> np.ndarray:
     """Sorted times in (t0, t1) at which a ball enters or leaves a spall (RHS discontinuities).
 
-    Found in rotation time phi (where the cage turns uniformly) and mapped back to t.
+    Found in rotation time phi (where cage, shaft and ball spin turn uniformly) and mapped back
+    to t.  Per kind (see :mod:`faultgen.core.dynamics`):
+    outer: theta_j - angle0 = edge; inner: theta_j - angle0 - Omega phi = edge (relative rate
+    omega_c - Omega); ball: angle0 + omega_s phi = edge or pi + edge (the spot meets the outer,
+    then the inner race), edges 0 and span.
     """
     p0, p1 = rotation_time(t0, sysa.fm), rotation_time(t1, sysa.fm)
     evs = []
     for b, br in enumerate(sysa.bearings):
         wc = br["omega_c"]
         for de in sysa.defects[br["defect_start"]:br["defect_stop"]]:
-            if de["kind"] != core.DEFECT_OUTER:
-                continue
-            for j in range(br["nballs"]):
-                base = br["theta0"] + sysa.boff[b, j] - de["angle0"]
-                for edge in (0.0, de["span"]):
-                    # rotation times where base + wc phi = edge + 2 pi k
-                    k0 = math.ceil((base + wc * p0 - edge) / (2 * math.pi))
-                    k1 = math.floor((base + wc * p1 - edge) / (2 * math.pi))
-                    ks = np.arange(k0, k1 + 1)
-                    evs.append((edge + 2 * math.pi * ks - base) / wc)
+            kind = de["kind"]
+            if kind == core.DEFECT_OUTER:
+                for j in range(br["nballs"]):
+                    base = br["theta0"] + sysa.boff[b, j] - de["angle0"]
+                    for edge in (0.0, de["span"]):
+                        # rotation times where base + wc phi = edge + 2 pi k
+                        k0 = math.ceil((base + wc * p0 - edge) / (2 * math.pi))
+                        k1 = math.floor((base + wc * p1 - edge) / (2 * math.pi))
+                        ks = np.arange(k0, k1 + 1)
+                        evs.append((edge + 2 * math.pi * ks - base) / wc)
+            elif kind == core.DEFECT_INNER:
+                for j in range(br["nballs"]):
+                    base = br["theta0"] + sysa.boff[b, j] - de["angle0"]
+                    for edge in (0.0, de["span"]):
+                        evs.append(_crossings(base, wc - de["speed"], edge, p0, p1))
+            elif kind == core.DEFECT_BALL:
+                for edge in (0.0, de["span"], math.pi, math.pi + de["span"]):
+                    evs.append(_crossings(de["angle0"], de["speed"], edge, p0, p1))
+            elif kind != core.DEFECT_NONE:
+                raise SimulationError(f"defect kind {kind} has no event times")
     if not evs:
         return np.zeros(0)
     e = np.sort(np.concatenate(evs))
