@@ -142,15 +142,21 @@ def test_event_times_match_bisection_with_speed_fluctuation(fault):
 
 FS_INT = 40000.0
 T = 0.02
+# CWRU's smallest EDM width (0.18 mm): the drop (~0.5-1.6 um) is below the static ball deflection,
+# so the spalled ball stays partly loaded and the response depends on the drop itself (with 1 mm
+# spalls the ball is simply unloaded and C_d could be off by 10 % unnoticed)
+W = 0.18e-3
 CASES = {
-    "inner": dict(fault="inner"),
-    "inner-geometric": dict(fault="inner", defect_profile="geometric"),
-    # ball 6 crosses the load zone; its spot meets the outer race at 5.4 ms, the inner at 14 ms
-    "ball": dict(fault="ball", defect_ball=6, ball_defect_phase=2.0),
-    "ball-geometric": dict(fault="ball", defect_ball=6, ball_defect_phase=2.0, defect_profile="geometric"),
+    "inner": dict(fault="inner", inner_defect_width=W),
+    "inner-geometric": dict(fault="inner", inner_defect_width=W, defect_profile="geometric"),
+    # ball 6 crosses the load zone; its spot meets the inner race at 5.4 ms (phase 2 + pi; the outer
+    # at 14 ms), in the geometric case the outer race at 5.4 ms and the inner at 14 ms
+    "ball": dict(fault="ball", defect_ball=6, ball_defect_phase=2.0 + math.pi, ball_defect_width=W),
+    "ball-geometric": dict(fault="ball", defect_ball=6, ball_defect_phase=2.0, ball_defect_width=W,
+                           defect_profile="geometric"),
     "combined+speed-fluctuation+housing": dict(
-        fault="ball+inner+outer", defect_ball=6, ball_defect_phase=2.0, speed_fluctuation=0.05,
-        speed_fluctuation_hz=40.0, slip=0.01, ball_jitter=0.02, housing_mass=2.0, seed=5),
+        fault="ball+inner+outer", defect_ball=6, ball_defect_phase=2.0, ball_defect_width=W, inner_defect_width=W,
+        speed_fluctuation=0.05, speed_fluctuation_hz=40.0, slip=0.01, ball_jitter=0.02, housing_mass=2.0, seed=5),
 }
 
 
@@ -174,10 +180,15 @@ def test_dopri_matches_dop853(case):
     default = integrate(sysa, sc, t_start=0.0, t_stop=T, fs_int=FS_INT)
     assert _rel_err(tight.disp, ref) < 1e-5
     assert _rel_err(default.disp, ref) < 1e-3
-    # the spall matters at this level: the same rig without it is far off
-    sh = sc.replace(fault="healthy")
-    healthy = integrate(build_system(sh), sh.replace(rtol=1e-9), t_start=0.0, t_stop=T, fs_int=FS_INT)
-    assert _rel_err(healthy.disp, ref) > 100 * _rel_err(tight.disp, ref)
+    # the spall's drop matters at this level: 10 % less of it is far off
+    s2 = build_system(sc)
+    s2.defects["cd"] *= 0.9
+    s2.defects["cd_inner"] *= 0.9
+    s2.defects["depth"] *= 0.9
+    s2.defects["width"] *= 0.9
+    s2.defects["span"] *= 0.9
+    off = integrate(s2, sc.replace(rtol=1e-9), t_start=0.0, t_stop=T, fs_int=FS_INT)
+    assert _rel_err(off.disp, ref) > 100 * _rel_err(tight.disp, ref)
 
 
 def test_rk4_matches_dop853(case):
