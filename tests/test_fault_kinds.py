@@ -1,4 +1,4 @@
-"""Inner-race, ball and combined spalls: geometry, event times, numba core vs solve_ivp, spectra."""
+"""Inner-race, ball, cage and combined faults: geometry, event times, numba core vs solve_ivp, spectra."""
 import math
 
 import numpy as np
@@ -124,11 +124,11 @@ def test_ball_event_times_closed_form(kw):
     assert np.mean(np.diff(ev[::2])) == pytest.approx(1 / (2 * bsf), rel=1e-9)
 
 
-@pytest.mark.parametrize("fault", ["inner", "ball", "inner+outer", "ball+inner+outer"])
+@pytest.mark.parametrize("fault", ["inner", "ball", "inner+outer", "ball+inner+outer", "cage+outer", "ball+cage+inner"])
 def test_event_times_match_bisection_with_speed_fluctuation(fault):
     """Closed form in rotation time mapped back to t vs brentq on sin(angle/2) in real time."""
     sc = Scenario(fault=fault, settle_time=0.0, duration=T_EV, speed_fluctuation=0.08, speed_fluctuation_hz=7.0,
-                  slip=0.01, ball_jitter=0.02, seed=11, defect_ball=2)
+                  slip=0.01, ball_jitter=0.02, seed=11, defect_ball=2, cage_irregularity=0.15)
     s = build_system(sc)
     ev = defect_events(s, 0.0, T_EV)
     ref = reference_events(s, 0.0, T_EV)
@@ -157,6 +157,7 @@ CASES = {
     "combined+speed-fluctuation+housing": dict(
         fault="ball+inner+outer", defect_ball=6, ball_defect_phase=2.0, ball_defect_width=W, inner_defect_width=W,
         speed_fluctuation=0.05, speed_fluctuation_hz=40.0, slip=0.01, ball_jitter=0.02, housing_mass=2.0, seed=5),
+    "cage+inner": dict(fault="cage+inner", inner_defect_width=W, cage_irregularity=0.1, cage_irregularity_phase=1.0),
 }
 
 
@@ -187,6 +188,7 @@ def test_dopri_matches_dop853(case):
     s2.defects["depth"] *= 0.9
     s2.defects["width"] *= 0.9
     s2.defects["span"] *= 0.9
+    s2.bearings["cage_mod"] *= 0.9
     off = integrate(s2, sc.replace(rtol=1e-9), t_start=0.0, t_stop=T, fs_int=FS_INT)
     assert _rel_err(off.disp, ref) > 100 * _rel_err(tight.disp, ref)
 
@@ -218,12 +220,15 @@ SNR = 10.0
 def spectra(request):
     bearing, rig, rpm = request.param
     out = {}
-    for fault in ("healthy", "inner", "ball"):
+    for fault in ("healthy", "inner", "ball", "cage"):
         kw = dict(defect_ball=6) if fault == "ball" else {}
         rec = simulate(Scenario(fault=fault, bearing=bearing, rig=rig, rpm=rpm, duration=DUR, settle_time=0.1,
                                 snr_db=SNR, seed=3, **kw))
-        f, S = envelope_spectrum(rec.channels["ay"], rec.fs)
+        ch = "y" if fault == "cage" else "ay"  # the cage fault moves the shaft slowly: displacement
+        f, S = envelope_spectrum(rec.channels[ch], rec.fs)
         out[fault] = S[0]
+        if fault == "healthy":
+            out["healthy_y"] = envelope_spectrum(rec.channels["y"], rec.fs)[1][0]
     b = get_bearing(bearing)
     return f, out, b.frequencies(rpm), rpm / 60
 
@@ -266,3 +271,17 @@ def test_ball_spectrum_2bsf_with_cage_sidebands(spectra):
     # one contact per spin on each race: BSF itself is there too, weaker (the two races differ little)
     assert _amp(f, ball, fq["bsf"]) > 10 * _amp(f, healthy, fq["bsf"])
     assert _amp(f, ball, fq["bsf"]) < _amp(f, ball, two_bsf)
+
+
+def test_cage_fault_spectrum_ftf(spectra):
+    """Cage irregularity once per revolution: the balls pass the load zone early/late at FTF, so
+    the ball-pass tone BPFO gets sidebands BPFO +- FTF and FTF itself appears (displacement y)."""
+    f, S, fq, fr = spectra
+    cage, healthy = S["cage"], S["healthy_y"]
+    bpfo, ftf = fq["bpfo"], fq["ftf"]
+    for x in (ftf, bpfo - ftf, bpfo + ftf):
+        assert _amp(f, cage, x) > 5 * _floor(f, cage)
+        assert _amp(f, cage, x) > 5 * _amp(f, healthy, x)
+    for x in (bpfo - ftf, bpfo + ftf):
+        assert _peak_freq(f, cage, x, rel=0.04) == pytest.approx(x, rel=0.005)
+    assert _peak_freq(f, cage, ftf, rel=0.2) == pytest.approx(ftf, rel=0.03)  # 10 Hz on 0.5 Hz bins

@@ -14,7 +14,8 @@ from faultgen.physics.scenario import Scenario
     (dict(fault="outer", defect_width=6e-3), "defect_width"),   # wider than the 13.5 mm? no: 6 mm < spacing
     (dict(fault="outer", defect_width=20e-3), "defect_width"),
     (dict(fault="outer", defect_depth=0.0), "defect_depth"),
-    (dict(fault="cage"), "fault"),
+    (dict(fault="rotor"), "fault"),
+    (dict(fault="cage", cage_irregularity=0.5), "cage_irregularity"),
     (dict(fault="outer+inner"), "fault"),  # kinds must be sorted: 'inner+outer'
     (dict(fault="inner", inner_defect_width=8e-3), "inner_defect_width"),  # wider than the ball
     (dict(fault="inner", inner_defect_depth=0.0), "inner_defect_depth"),

@@ -29,7 +29,8 @@ kernels compile once):
 Bearing record (:data:`BEARING_DTYPE`): ``kb`` Hertz constant k_b [N/m^1.5], ``cr`` radial
 clearance C_r [m], ``omega_c`` cage speed [rad/s], ``theta0`` cage angle at phi = 0 [rad], ``lam``
 Hunt–Crossley lubricant damping factor lambda [s/m], ``ball_radius`` r [m], ``r_inner``/``r_outer``
-the groove-bottom raceway radii R_i, R_o [m]; ``ix``, ``iy``,
+the groove-bottom raceway radii R_i, R_o [m], ``cage_mod`` eps [rad] and ``cage_mod_phase`` psi_c
+[rad] of a cage fault (below; eps = 0: none); ``ix``, ``iy``,
 ``hx``, ``hy``: DOF indices of the inner ring (shaft station) and of the housing (-1 = rigid
 ground); ``nballs`` Z; ``defect_start``/``defect_stop`` the slice of the defect table.
 
@@ -50,6 +51,12 @@ rectangular profile [m], ``width`` W and ``depth`` H [m]; per kind:
   faces the outer race while g (mod 2 pi) < span and the inner race while 0 <= g - pi < span,
   span = W / r (the same relative-angle test as a ball passing a race spall).
   ``cd`` is C_d against the outer race, ``cd_inner`` against the inner race.
+
+Cage fault (a worn or eccentric cage, the irregularity repeating once per cage revolution): the
+cage angle is theta_c = theta0 + omega_c phi + eps sin(omega_c phi + psi_c), so the balls run
+ahead of and behind their nominal positions once per revolution (eps < 0.2 rad keeps every ball
+angle, and every ball–spall relative angle, monotonic in time); the ball speed in the film
+damping term follows, omega_c (1 + eps cos(omega_c phi + psi_c)).
 
 Spall geometry (circles in the plane of the bearing; a spall of width W removes an arc of its
 surface and has a bottom concentric with it at depth H):
@@ -94,6 +101,7 @@ PROFILE_RECTANGULAR, PROFILE_GEOMETRIC = 0, 1
 BEARING_DTYPE = np.dtype([
     ("kb", np.float64), ("cr", np.float64), ("omega_c", np.float64), ("theta0", np.float64),
     ("lam", np.float64), ("ball_radius", np.float64), ("r_inner", np.float64), ("r_outer", np.float64),
+    ("cage_mod", np.float64), ("cage_mod_phase", np.float64),
     ("ix", np.int64), ("iy", np.int64), ("hx", np.int64), ("hy", np.int64), ("nballs", np.int64),
     ("defect_start", np.int64), ("defect_stop", np.int64),
 ], align=True)
@@ -220,6 +228,13 @@ def _bearing_force(b, t, t_flag, sf, y, n, bearings, boff, bco, bso, defects):
     lam = br.lam
     theta0 = br.theta0
     theta_c = theta0 + wc * t
+    wcv = wc  # angular speed of the balls (per unit rotation time)
+    eps = br.cage_mod
+    cpsi = br.cage_mod_phase
+    if eps != 0.0:  # cage fault
+        arg = wc * t + cpsi
+        theta_c += eps * math.sin(arg)
+        wcv = wc * (1.0 + eps * math.cos(arg))
     cc = math.cos(theta_c)
     sc = math.sin(theta_c)
     d_start = br.defect_start
@@ -240,9 +255,12 @@ def _bearing_force(b, t, t_flag, sf, y, n, bearings, boff, bco, bso, defects):
                 continue
             geometric = de.profile == PROFILE_GEOMETRIC
             tf = t if geometric else t_flag
+            thf = theta0 + wc * tf  # cage angle at the switch time
+            if eps != 0.0:
+                thf += eps * math.sin(wc * tf + cpsi)
             if kind == DEFECT_OUTER:
                 # angle of ball j past the spall's leading edge (outer ring fixed: speed 0)
-                ph = theta0 + wc * tf + off - (de.angle0 + de.speed * tf)
+                ph = thf + off - (de.angle0 + de.speed * tf)
                 ph -= TWO_PI * math.floor(ph / TWO_PI)
                 if ph < de.span:
                     if geometric:
@@ -256,7 +274,7 @@ def _bearing_force(b, t, t_flag, sf, y, n, bearings, boff, bco, bso, defects):
                         d -= de.cd
             elif kind == DEFECT_INNER:
                 # angle of ball j past the leading edge of a spall turning with the shaft
-                ph = theta0 + wc * tf + off - (de.angle0 + de.speed * tf)
+                ph = thf + off - (de.angle0 + de.speed * tf)
                 ph -= TWO_PI * math.floor(ph / TWO_PI)
                 if ph < de.span:
                     if geometric:
@@ -281,7 +299,7 @@ def _bearing_force(b, t, t_flag, sf, y, n, bearings, boff, bco, bso, defects):
                         else:
                             d -= de.cd_inner
         if d > 0.0:
-            dd = rvx * cj + rvy * sj + wc * sf * (-rx * sj + ry * cj)
+            dd = rvx * cj + rvy * sj + wcv * sf * (-rx * sj + ry * cj)
             q = kb * d * math.sqrt(d) * (1.0 + lam * dd)
             if q > 0.0:
                 fx -= q * cj

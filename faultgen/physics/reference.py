@@ -57,6 +57,13 @@ class NumpyModel:
         r = row["ball_radius"]
         return row["omega_c"] * (row["r_inner"] + row["r_outer"] + 2 * r) / (2 * r)
 
+    @staticmethod
+    def _cage(row, t):
+        """Cage angle and its rate (per unit rotation time) at rotation time t, cage fault included."""
+        wc, eps, psi = row["omega_c"], row["cage_mod"], row["cage_mod_phase"]
+        return (row["theta0"] + wc * t + eps * math.sin(wc * t + psi),
+                wc * (1 + eps * math.cos(wc * t + psi)))
+
     def _centre(self, row, de, t):
         """Inner race: angle of the spall centre at rotation time t in the fixed frame (it turns
         with the shaft).  Ball: angle of the ball's outward radial direction from the spot centre,
@@ -80,20 +87,20 @@ class NumpyModel:
                     half = de["width"] / (2 * row["r_outer"])
                     for o in off:
                         for edge in (-half, half):
-                            out.append(lambda t, o=o, e=edge, de=de, half=half:
-                                       math.sin((row["theta0"] + wc * self.phase(t)[0] + o - de["angle0"] - half - e) / 2))
+                            out.append(lambda t, o=o, e=edge, de=de, half=half, row=row:
+                                       math.sin((self._cage(row, self.phase(t)[0])[0] + o - de["angle0"] - half - e) / 2))
                 elif kind == core.DEFECT_INNER:
                     half = de["width"] / (2 * row["r_inner"])
                     for o in off:
                         for edge in (-half, half):
-                            out.append(lambda t, o=o, e=edge, de=de:
-                                       math.sin((row["theta0"] + wc * self.phase(t)[0] + o
+                            out.append(lambda t, o=o, e=edge, de=de, row=row:
+                                       math.sin((self._cage(row, self.phase(t)[0])[0] + o
                                                  - self._centre(row, de, self.phase(t)[0]) - e) / 2))
                 elif kind == core.DEFECT_BALL:
                     half = de["width"] / (2 * row["ball_radius"])
                     for face in (0.0, math.pi):
                         for edge in (-half, half):
-                            out.append(lambda t, e=edge + face, de=de:
+                            out.append(lambda t, e=edge + face, de=de, row=row:
                                        math.sin((self._centre(row, de, self.phase(t)[0]) - e) / 2))
                 else:
                     raise SimulationError(f"reference model: defect kind {kind} not implemented")
@@ -138,14 +145,15 @@ class NumpyModel:
             if hy >= 0:
                 ry, vy = ry - u[hy], vy - v[hy]
             wc = row["omega_c"]
-            theta = row["theta0"] + wc * t + off                               # eq. 5
+            cage, cage_rate = self._cage(row, t)
+            theta = cage + off                                                 # eq. 5
             c, s = np.cos(theta), np.sin(theta)
             delta = rx * c + ry * s - row["cr"]                                # eq. 4
             for de in defects:
                 geometric = de["profile"] == core.PROFILE_GEOMETRIC
                 tf = t if (self.t_flag is None or geometric) else self.phase(self.t_flag)[0]
                 if de["kind"] == core.DEFECT_INNER:
-                    rel = _wrap(row["theta0"] + wc * tf + off - self._centre(row, de, tf))
+                    rel = _wrap(self._cage(row, tf)[0] + off - self._centre(row, de, tf))
                     delta = delta - self._inner_drop(row, de, rel)
                     continue
                 if de["kind"] == core.DEFECT_BALL:
@@ -158,7 +166,7 @@ class NumpyModel:
                     continue
                 if de["kind"] != core.DEFECT_OUTER:
                     raise SimulationError(f"reference model: defect kind {de['kind']} not implemented")
-                ph = np.mod(row["theta0"] + wc * tf + off - de["angle0"], 2 * math.pi)
+                ph = np.mod(self._cage(row, tf)[0] + off - de["angle0"], 2 * math.pi)
                 inside = ph < de["span"]                                       # eq. 9
                 if geometric:
                     r, w = row["ball_radius"], de["width"]
@@ -167,7 +175,7 @@ class NumpyModel:
                     delta = delta - np.where(inside, drop, 0.0)
                 else:
                     delta = delta - inside * de["cd"]                          # eq. 10
-            ddelta = vx * c + vy * s + wc * sf * (-rx * s + ry * c)
+            ddelta = vx * c + vy * s + cage_rate * sf * (-rx * s + ry * c)
             dpos = np.where(delta > 0, delta, 0.0)
             q = row["kb"] * dpos ** 1.5 * (1 + row["lam"] * ddelta)          # eq. 2 + film damping
             q = np.where(delta > 0, np.maximum(q, 0.0), 0.0)                    # eq. 8
@@ -212,7 +220,8 @@ def reference_events(sysa, t0, t1, dt=None):
         rates = [1.0]
         for row, _, _, defects in model.bearings:
             for de in defects:
-                rates.append(abs(row["omega_c"] - (model.omega if de["kind"] == core.DEFECT_INNER else 0.0)))
+                rates.append(abs(row["omega_c"] - (model.omega if de["kind"] == core.DEFECT_INNER else 0.0))
+                             + abs(row["omega_c"] * row["cage_mod"]))
                 if de["kind"] == core.DEFECT_BALL:
                     rates.append(model._spin(row))
         a = float(model.fm[0])

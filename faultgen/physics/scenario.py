@@ -18,7 +18,7 @@ LOAD_ZONE_ANGLE = 1.5 * math.pi
 
 #: Localized fault kinds; a scenario's ``fault`` is 'healthy' or a non-empty set of kinds, sorted
 #: and joined by '+' (e.g. 'inner+outer'): combined faults in the same (test) bearing.
-FAULT_KINDS = ("ball", "inner", "outer")
+FAULT_KINDS = ("ball", "cage", "inner", "outer")
 FAULTS = ("healthy",) + tuple("+".join(c) for r in range(1, len(FAULT_KINDS) + 1)
                               for c in itertools.combinations(FAULT_KINDS, r))
 INTEGRATORS = ("dopri", "rk4")
@@ -39,7 +39,9 @@ class Scenario:
         ball: ball_defect_width, ball_defect_depth [m] of a spot on ball number defect_ball
         (0 .. Z-1, ball j sits at cage_angle0 + 2 pi j / Z at t = 0), ball_defect_phase: angle of
         the spot's centre from that ball's outward radial direction at t = 0 [rad];
-        defect_profile (all kinds): 'rectangular' (eqs. 9–10) or 'geometric' (over the edges).
+        defect_profile (all kinds): 'rectangular' (eqs. 9–10) or 'geometric' (over the edges);
+        cage: a cage irregularity once per cage revolution, the cage angle running ahead/behind
+        by cage_irregularity [rad] (amplitude) with phase cage_irregularity_phase [rad].
     radial_load: extra downward load on the test bearing [N]; disk_eccentricity [m] (imbalance
         of each disk, in phase); damping_ratio: modal damping of the linearized rotor [-];
         contact_damping: Hunt–Crossley lubricant-film factor lambda [s/m]; cage_angle0 [rad].
@@ -80,6 +82,8 @@ class Scenario:
     ball_defect_depth: float = 0.2e-3
     defect_ball: int = 0
     ball_defect_phase: float = 0.0
+    cage_irregularity: float = 0.02
+    cage_irregularity_phase: float = 0.0
     radial_load: float = 0.0
     disk_eccentricity: float = 10e-6
     damping_ratio: float = 0.05
@@ -177,6 +181,9 @@ class Scenario:
                     or not 0 <= self.defect_ball < b.n_balls):
                 raise ParameterError("defect_ball", self.defect_ball,
                                      f"must be an integer ball index 0 .. {b.n_balls - 1}")
+        if "cage" in kinds:
+            check_range("cage_irregularity", self.cage_irregularity, 0.0, 0.2, lo_open=True)
+            check_range("cage_irregularity_phase", self.cage_irregularity_phase, 0.0, 2 * math.pi)
 
     @property
     def fault_kinds(self) -> tuple:

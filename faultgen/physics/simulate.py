@@ -237,6 +237,9 @@ def build_system(sc: Scenario) -> SystemArrays:
     for i, (b, st, de) in enumerate(bearings):
         brec[i] = bearing_record(b, omega, sc.cage_angle0, sc.contact_damping)
         brec[i]["omega_c"] *= 1.0 - sc.slip  # cage slip: the balls lag the rolling kinematics
+        if i == 1 and "cage" in sc.fault_kinds:  # cage fault of the test bearing
+            brec[i]["cage_mod"] = sc.cage_irregularity
+            brec[i]["cage_mod_phase"] = sc.cage_irregularity_phase
         brec[i]["ix"], brec[i]["iy"] = red.x(st), red.y(st)
         brec[i]["defect_start"] = len(defects)
         if de:
@@ -330,7 +333,11 @@ def relax(sysa: SystemArrays, u_guess, k_guess, t_relax=0.3, zeta=0.7):
     C = modal_damping(sysa.M, sysa.K + k_guess, zeta)
     br = sysa.bearings.copy()
     # freeze the cage where it is at t = 0 (rotation time phi(0) differs from 0 with speed fluctuation)
-    br["theta0"] += br["omega_c"] * rotation_time(0.0, sysa.fm)
+    p0 = rotation_time(0.0, sysa.fm)
+    br["theta0"] += br["omega_c"] * p0
+    cage = br["cage_mod"] != 0
+    br["theta0"][cage] += br["cage_mod"][cage] * np.sin(br["omega_c"][cage] * p0 + br["cage_mod_phase"][cage])
+    br["cage_mod"] = 0.0
     br["omega_c"] = 0.0
     br["lam"] = 0.0
     de = sysa.defects.copy()  # spalls on the shaft and on a ball: frozen where they are at t = 0
@@ -395,12 +402,25 @@ def modal_damping(M, K, zeta):
     return M @ phi @ np.diag(2 * zeta * w) @ phi.T @ M
 
 
-def _crossings(base, rate, edge, p0, p1):
-    """Rotation times phi in [p0, p1] at which base + rate phi = edge (mod 2 pi), rate != 0."""
-    v0, v1 = base + rate * p0 - edge, base + rate * p1 - edge
+def _crossings(base, rate, edge, p0, p1, eps=0.0, wc=0.0, psi=0.0):
+    """Rotation times phi in [p0, p1] at which base + rate phi + eps sin(wc phi + psi) = edge
+    (mod 2 pi); rate != 0 and |eps wc| < |rate| (monotonic).  eps = 0: closed form; else Newton
+    from the unmodulated solution (Kepler's equation; converges for |eps wc / rate| < 1)."""
+    def ang(p):
+        return base + rate * p + eps * math.sin(wc * p + psi) - edge
+
+    v0, v1 = ang(p0), ang(p1)
     lo, hi = min(v0, v1), max(v0, v1)
     ks = np.arange(math.ceil(lo / (2 * math.pi)), math.floor(hi / (2 * math.pi)) + 1)
-    return (edge + 2 * math.pi * ks - base) / rate
+    target = edge + 2 * math.pi * ks - base
+    p = target / rate
+    if eps != 0.0:
+        for _ in range(50):
+            step = (rate * p + eps * np.sin(wc * p + psi) - target) / (rate + eps * wc * np.cos(wc * p + psi))
+            p = p - step
+            if np.all(np.abs(step) < 1e-15 * (1.0 + np.abs(p))):
+                break
+    return p
 
 
 def defect_events(sysa: SystemArrays, t0, t1) -> np.ndarray:
@@ -410,15 +430,22 @@ def defect_events(sysa: SystemArrays, t0, t1) -> np.ndarray:
     to t.  Per kind (see :mod:`faultgen.core.dynamics`):
     outer: theta_j - angle0 = edge; inner: theta_j - angle0 - Omega phi = edge (relative rate
     omega_c - Omega); ball: angle0 + omega_s phi = edge or pi + edge (the spot meets the outer,
-    then the inner race), edges 0 and span.
+    then the inner race), edges 0 and span.  With a cage fault theta_j carries
+    eps sin(omega_c phi + psi_c) and the roots are polished by Newton.
     """
     p0, p1 = rotation_time(t0, sysa.fm), rotation_time(t1, sysa.fm)
     evs = []
     for b, br in enumerate(sysa.bearings):
         wc = br["omega_c"]
+        eps, psi = float(br["cage_mod"]), float(br["cage_mod_phase"])
         for de in sysa.defects[br["defect_start"]:br["defect_stop"]]:
             kind = de["kind"]
-            if kind == core.DEFECT_OUTER:
+            if kind == core.DEFECT_OUTER and eps != 0.0:  # cage fault: ball angles modulated
+                for j in range(br["nballs"]):
+                    base = br["theta0"] + sysa.boff[b, j] - de["angle0"]
+                    for edge in (0.0, de["span"]):
+                        evs.append(_crossings(base, wc, edge, p0, p1, eps, wc, psi))
+            elif kind == core.DEFECT_OUTER:
                 for j in range(br["nballs"]):
                     base = br["theta0"] + sysa.boff[b, j] - de["angle0"]
                     for edge in (0.0, de["span"]):
@@ -431,7 +458,7 @@ def defect_events(sysa: SystemArrays, t0, t1) -> np.ndarray:
                 for j in range(br["nballs"]):
                     base = br["theta0"] + sysa.boff[b, j] - de["angle0"]
                     for edge in (0.0, de["span"]):
-                        evs.append(_crossings(base, wc - de["speed"], edge, p0, p1))
+                        evs.append(_crossings(base, wc - de["speed"], edge, p0, p1, eps, wc, psi))
             elif kind == core.DEFECT_BALL:
                 for edge in (0.0, de["span"], math.pi, math.pi + de["span"]):
                     evs.append(_crossings(de["angle0"], de["speed"], edge, p0, p1))
