@@ -17,7 +17,7 @@ import time
 from faultgen.physics.scenario import Scenario
 from faultgen.physics.simulate import build_system, defect_events, integrate
 
-FAULTS = ("healthy", "outer", "inner", "ball", "ball+inner+outer")
+FAULTS = ("healthy", "outer", "inner", "ball", "cage", "ball+inner+outer", "ball+cage+inner+outer")
 RIGS = (("paper", 1500.0), ("6205-2RS", 1797.0))
 
 
