@@ -227,13 +227,15 @@ def _bearing_force(b, t, t_flag, sf, y, n, bearings, boff, bco, bso, defects):
     wc = br.omega_c
     lam = br.lam
     theta0 = br.theta0
-    theta_c = theta0 + wc * t
+    theta_c = theta0 + wc * t       # cage angle at t
+    theta_flag = theta0 + wc * t_flag  # ... at the switch time of rectangular spalls
     wcv = wc  # angular speed of the balls (per unit rotation time)
     eps = br.cage_mod
-    cpsi = br.cage_mod_phase
     if eps != 0.0:  # cage fault
+        cpsi = br.cage_mod_phase
         arg = wc * t + cpsi
         theta_c += eps * math.sin(arg)
+        theta_flag += eps * math.sin(wc * t_flag + cpsi)
         wcv = wc * (1.0 + eps * math.cos(arg))
     cc = math.cos(theta_c)
     sc = math.sin(theta_c)
@@ -255,9 +257,7 @@ def _bearing_force(b, t, t_flag, sf, y, n, bearings, boff, bco, bso, defects):
                 continue
             geometric = de.profile == PROFILE_GEOMETRIC
             tf = t if geometric else t_flag
-            thf = theta0 + wc * tf  # cage angle at the switch time
-            if eps != 0.0:
-                thf += eps * math.sin(wc * tf + cpsi)
+            thf = theta_c if geometric else theta_flag
             if kind == DEFECT_OUTER:
                 # angle of ball j past the spall's leading edge (outer ring fixed: speed 0)
                 ph = thf + off - (de.angle0 + de.speed * tf)
