@@ -21,7 +21,7 @@ from faultgen.physics.scenario import Scenario
     (dict(fault="inner", inner_defect_depth=0.0), "inner_defect_depth"),
     (dict(fault="ball", ball_defect_width=5e-3), "ball_defect_width"),  # wider than the ball radius
     (dict(fault="ball", defect_ball=9), "defect_ball"),  # the paper bearing has balls 0..8
-    (dict(fault="ball+inner", defect_ball=1.0), "defect_ball"),
+    (dict(fault="ball+inner", defect_ball=1.5), "defect_ball"),
     (dict(integrator="rk4", dt=1e-5, fs=200000.0), "fs"),
     (dict(fs=5e6), "fs"),
     (dict(duration=0.0), "duration"),

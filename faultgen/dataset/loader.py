@@ -6,7 +6,6 @@ workers.  Neither loads the dataset into memory.
 """
 from __future__ import annotations
 
-import json
 import os
 from collections import OrderedDict
 from pathlib import Path
@@ -17,24 +16,24 @@ from faultgen.errors import FaultgenError, ParameterError
 from faultgen.dataset.recipe import SPLITS
 
 
-def shard_paths(root, split: str) -> list[Path]:
+def open_checked(root, verify: bool = True):
+    """The dataset through the one reader (:func:`faultgen.io.dataset.open_dataset`): manifest,
+    completeness and (``verify``) shard sha256 checked before anything is read."""
+    from faultgen.io.dataset import open_dataset
+
+    return open_dataset(root, verify=verify)
+
+
+def shard_paths(root, split: str, verify: bool = True, ds=None) -> list[Path]:
     if split not in SPLITS:
         raise ParameterError("split", split, f"must be one of {SPLITS}")
-    root = Path(root)
-    if not (root / "data").is_dir():
-        raise FaultgenError(f"{root} is not a faultgen dataset (no data/ folder)")
-    paths = sorted((root / "data").glob(f"{split}-*-of-*.parquet"))
-    return paths
+    ds = ds if ds is not None else open_checked(root, verify)
+    return ds.split_files(split, required=False)
 
 
-def _manifest(root):
-    p = Path(root) / "manifest.json"
-    return json.loads(p.read_text()) if p.exists() else {}
-
-
-def _channels(root, channels):
+def _channels(manifest, channels):
     if channels is None:
-        channels = _manifest(root).get("channels") or ["x", "y"]
+        channels = manifest.get("channels") or ["x", "y"]
     if isinstance(channels, str):
         channels = [channels]
     return list(channels)
@@ -64,24 +63,40 @@ except ImportError:  # pragma: no cover
     _IterableDataset = object
 
 
+def _multi_hot(fault: str, kinds) -> list[float]:
+    """0/1 per fault kind: 'inner+outer' over ['outer', 'inner'] -> [1, 1]; 'healthy' -> all 0."""
+    present = set(fault.split("+")) if fault != "healthy" else set()
+    return [float(k in present) for k in kinds]
+
+
 class ShardDataset(_Dataset):
-    """Map-style dataset: item -> (float32 tensor [channels, length], int label).
+    """Map-style dataset: item -> (float32 tensor [channels, length], target).
 
     root: dataset folder; split: train/validation/test; window/hop: samples (None = whole
     recording; hop defaults to window); channels: names (default: the manifest's);
-    transform: optional callable on the tensor.
+    transform: optional callable on the tensor; target: ``"label"`` (int index into the manifest's
+    ``classes``, see :attr:`classes`) or ``"multi_hot"`` (float32 tensor, one 0/1 entry per fault
+    kind of the manifest's ``fault_kinds``, for combined faults).
     """
 
     CACHE_GROUPS = 32  # decoded row groups kept per process (one recording each by default)
 
-    def __init__(self, root, split="train", window=None, hop=None, channels=None, transform=None):
-        import pyarrow.parquet as pq
+    def __init__(self, root, split="train", window=None, hop=None, channels=None, transform=None,
+                 verify: bool = True, target: str = "label"):
+        from faultgen.io.dataset import check_rows_against_manifest
+        from faultgen.io.parquet import open_parquet
 
         self.root = Path(root)
         self.split = split
-        self.channels = _channels(root, channels)
+        ds = open_checked(root, verify)
+        self.classes = list(ds.manifest.get("classes", ["healthy", "outer"]))
+        self.fault_kinds = list(ds.manifest.get("fault_kinds", [c for c in self.classes if c != "healthy"]))
+        if target not in ("label", "multi_hot"):
+            raise ParameterError("target", target, "must be 'label' or 'multi_hot'")
+        self.target = target
+        self.channels = _channels(ds.manifest, channels)
         self.transform = transform
-        self.paths = shard_paths(root, split)
+        self.paths = shard_paths(root, split, ds=ds)
         if window is not None and (not isinstance(window, int) or window < 1):
             raise ParameterError("window", window, "must be a positive integer number of samples")
         hop = window if hop is None else hop
@@ -90,15 +105,20 @@ class ShardDataset(_Dataset):
         self.window, self.hop = window, hop
         index = []  # (shard, row group, row in group, start)
         self.labels = []
+        self.multi_hot = []
         self.recording_ids = []
         self._rg_rows = []
         for s, p in enumerate(self.paths):
-            pf = pq.ParquetFile(p)
+            pf = open_parquet(p)
             missing = [c for c in self.channels if c not in pf.schema_arrow.names]
             if missing:
                 raise ParameterError("channels", missing, f"not in {p.name}; available: "
                                      f"{[c for c in pf.schema_arrow.names if c in ('x', 'y', 'ax', 'ay', 'accel')]}")
-            meta = pf.read(columns=["label", "recording_id", "fs", "duration"]).to_pydict()
+            try:
+                meta = pf.read(columns=["label", "recording_id", "fs", "duration"]).to_pydict()
+            except Exception as e:  # noqa: BLE001 - pyarrow raises several kinds
+                raise FaultgenError(f"cannot read {p} (truncated or corrupt: {e})") from None
+            check_rows_against_manifest(ds, p, meta["fs"])
             rg_sizes = [pf.metadata.row_group(g).num_rows for g in range(pf.num_row_groups)]
             self._rg_rows.append(rg_sizes)
             r = 0
@@ -114,10 +134,13 @@ class ShardDataset(_Dataset):
                     for st in starts:
                         index.append((s, g, k, st))
                         self.labels.append(int(meta["label"][r]))
+                        if target == "multi_hot":
+                            self.multi_hot.append(_multi_hot(self.classes[int(meta["label"][r])], self.fault_kinds))
                         self.recording_ids.append(meta["recording_id"][r])
                     r += 1
         self._index = np.array(index, dtype=np.int64).reshape(-1, 4)
         self.labels = np.array(self.labels, dtype=np.int64)
+        self.multi_hot = np.array(self.multi_hot, dtype=np.float32).reshape(-1, len(self.fault_kinds))
         self._cache_key = None
         self._cache = None
         self._files = {}
@@ -167,6 +190,8 @@ class ShardDataset(_Dataset):
         t = torch.from_numpy(np.ascontiguousarray(x))
         if self.transform is not None:
             t = self.transform(t)
+        if self.target == "multi_hot":
+            return t, torch.from_numpy(self.multi_hot[i].copy())
         return t, int(self.labels[i])
 
     def __getstate__(self):
@@ -180,9 +205,10 @@ class ShardIterableDataset(_IterableDataset):
     (or shuffled per epoch with ``shuffle=True, seed``), yielding (tensor, label) windows."""
 
     def __init__(self, root, split="train", window=2048, hop=None, channels=None, transform=None,
-                 shuffle=False, seed=0):
-        self.paths = shard_paths(root, split)
-        self.channels = _channels(root, channels)
+                 shuffle=False, seed=0, verify: bool = True):
+        ds = open_checked(root, verify)
+        self.paths = shard_paths(root, split, ds=ds)
+        self.channels = _channels(ds.manifest, channels)
         self.window, self.hop = window, (hop or window)
         self.transform, self.shuffle, self.seed = transform, shuffle, seed
         self.epoch = 0
@@ -214,9 +240,10 @@ class ShardIterableDataset(_IterableDataset):
                         yield (self.transform(x) if self.transform else x), int(lab)
 
 
-def load_table(root, split=None, columns=None):
-    """The dataset (or one split) as a pandas DataFrame via pyarrow.dataset."""
+def load_table(root, split=None, columns=None, verify: bool = True):
+    """The dataset (or one split) as a pandas DataFrame via pyarrow.dataset (checked first)."""
     import pyarrow.dataset as pads
 
-    paths = [str(p) for s in ([split] if split else SPLITS) for p in shard_paths(root, s)]
+    ds = open_checked(root, verify)
+    paths = [str(p) for s in ([split] if split else SPLITS) for p in shard_paths(root, s, ds=ds)]
     return pads.dataset(paths, format="parquet").to_table(columns=columns).to_pandas()
