@@ -285,3 +285,33 @@ def test_cage_fault_spectrum_ftf(spectra):
     for x in (bpfo - ftf, bpfo + ftf):
         assert _peak_freq(f, cage, x, rel=0.04) == pytest.approx(x, rel=0.005)
     assert _peak_freq(f, cage, ftf, rel=0.2) == pytest.approx(ftf, rel=0.03)  # 10 Hz on 0.5 Hz bins
+
+
+def test_recipe_with_new_kinds_generates_labelled_rows(tmp_path):
+    """A recipe drawing the new parameters (table keys *_mm, *_deg) over all kinds, end to end."""
+    import pyarrow.dataset as pads
+
+    from faultgen.dataset.generate import generate
+    from faultgen.dataset.recipe import Recipe
+
+    classes = ["healthy", "inner", "ball", "cage", "ball+inner+outer"]
+    r = Recipe.from_dict({
+        "dataset": {"name": "kinds", "recordings": 5, "classes": classes, "class_weights": [1] * 5,
+                    "duration": 0.05, "settle_time": 0.02, "fs": 10000.0, "window": 256, "shard_size": 5,
+                    "splits": {"train": 1.0, "validation": 0.0, "test": 0.0}},
+        "parameters": {"inner_defect_width_mm": {"dist": "uniform", "low": 0.18, "high": 1.02},
+                       "inner_defect_depth_mm": 0.28,
+                       "ball_defect_width_mm": {"dist": "uniform", "low": 0.18, "high": 1.02},
+                       "defect_ball": {"dist": "choice", "values": [0, 4, 8]},
+                       "ball_defect_phase_deg": {"dist": "uniform", "low": 0.0, "high": 360.0},
+                       "cage_irregularity_deg": 0.5}})
+    m = generate(r, tmp_path / "kinds", jobs=1, progress=False)
+    assert m["fault_kinds"] == ["outer", "inner", "ball", "cage"]
+    t = pads.dataset(str(tmp_path / "kinds" / "data"), format="parquet").to_table().to_pylist()
+    assert sorted(row["fault"] for row in t) == sorted(classes)
+    for row in t:
+        assert classes[row["label"]] == row["fault"]
+        assert 0.18e-3 <= row["inner_defect_width"] <= 1.02e-3
+        assert row["inner_defect_depth"] == pytest.approx(0.28e-3, rel=1e-12)
+        assert row["defect_ball"] in (0, 4, 8) and row["cage_irregularity"] == pytest.approx(0.5 * math.pi / 180)
+        assert np.all(np.isfinite(row["ay"]))
