@@ -25,7 +25,8 @@ GROUPS = ("rig", "bearing", "defect", "operating", "measurement", "numerics")
 
 #: Fault kinds a bearing can carry; a recording's fault is 'healthy' or a '+'-joined sorted
 #: subset of these (e.g. 'inner+outer').  Defined once here; labels and class lists derive from it.
-FAULT_KINDS = ("outer",)
+#: Append new kinds at the end (the canonical label of every existing name stays put: outer = 1).
+FAULT_KINDS = ("outer", "inner", "ball", "cage")
 HEALTHY = "healthy"
 
 
@@ -210,6 +211,34 @@ PARAMETERS: dict[str, Parameter] = {p.name: p for p in [
     P("background_comb_share", "measurement", "float", 0.0,
       "share of the background power in a comb of shaft orders 6x and up (periodic forcing lines)",
       low=0.0, high=1.0),
+    # -- fault kinds beyond the outer race (faultgen.core.dynamics: DEFECT_INNER, DEFECT_BALL, cage) ---
+    # Real spalls: CWRU EDM faults 0.18-1.02 mm wide, 0.28 mm deep (0.007-0.040 in); Paderborn
+    # pitting/indentations up to a few mm long, tenths of a mm deep.  Bearing-dependent upper bounds
+    # (ball spacing, ball size) are checked by the Scenario.
+    P("inner_defect_width", "defect", "float", 1.0e-3,
+      "inner-race spall width W along the race (< ball spacing on the inner race and < ball diameter)",
+      unit="mm", suffix="mm", to_si=1e-3, low=0.001, high=50.0),
+    P("inner_defect_depth", "defect", "float", 0.2e-3, "inner-race spall depth H", unit="mm", suffix="mm",
+      to_si=1e-3, low=0.001, high=50.0),
+    P("inner_defect_angle", "defect", "float", 1.5 * math.pi,
+      "inner-race spall centre at t = 0, from +x counter-clockwise; it turns with the shaft", unit="deg",
+      suffix="deg", to_si=DEG, low=0.0, high=360.0),
+    P("ball_defect_width", "defect", "float", 1.0e-3, "width W of the spot on the ball (<= ball radius)",
+      unit="mm", suffix="mm", to_si=1e-3, low=0.001, high=50.0),
+    P("ball_defect_depth", "defect", "float", 0.2e-3, "depth H of the spot on the ball (< ball radius)",
+      unit="mm", suffix="mm", to_si=1e-3, low=0.001, high=50.0),
+    P("defect_ball", "defect", "int", 0,
+      "index of the ball carrying the spot (0 .. Z-1; ball j sits at cage_angle0 + 360 j / Z at t = 0)",
+      low=0, high=199),
+    P("ball_defect_phase", "defect", "float", 0.0,
+      "spot centre from the ball's outward radial direction at t = 0; it meets the outer race after "
+      "phase / (2 pi BSF), the inner race half a spin later", unit="deg", suffix="deg", to_si=DEG,
+      low=0.0, high=360.0),
+    P("cage_irregularity", "defect", "float", 0.02,
+      "cage fault: amplitude of the cage-angle irregularity once per cage revolution", unit="deg",
+      suffix="deg", to_si=DEG, low=0.0, high=0.2 / DEG, low_open=True),
+    P("cage_irregularity_phase", "defect", "float", 0.0, "phase of the cage irregularity", unit="deg",
+      suffix="deg", to_si=DEG, low=0.0, high=360.0),
 ]}
 del P
 
