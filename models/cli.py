@@ -18,7 +18,7 @@ def cmd_train(a):
     from .train import train
 
     m = train(a.data, model=a.model, out_dir=a.out, seed=a.seed, epochs=a.epochs, batch_size=a.batch_size,
-              lr=a.lr, patience=a.patience, prewhiten=a.prewhiten, channel=a.channel, window=a.window, hop=a.hop,
+              lr=a.lr, patience=a.patience, prewhiten=a.prewhiten, min_visibility=a.min_visibility, channel=a.channel, window=a.window, hop=a.hop,
               progress=not a.quiet)
     summary = {name: {"test_recording_accuracy": r["test"]["recording"]["accuracy"],
                       "test_recording_balanced_accuracy": r["test"]["recording"]["balanced_accuracy"],
@@ -90,6 +90,9 @@ def register(sub):
                    help="CNN: epochs without validation-loss improvement before stopping (default 5)")
     s.add_argument("--prewhiten", action="store_true", default=None,
                    help="CNN: whiten each window's spectrum first (invariance to the transfer path; used by make sim2real)")
+    s.add_argument("--min-visibility", type=float, default=None, metavar="FRACTION",
+                   help="drop faulty train/validation recordings whose static fault visibility (share of the "
+                        "ball load lost in the spall) is below this; the test split stays whole")
     s.add_argument("--seed", type=_nonneg_int, default=0, help="seed of every model (default 0)")
     s.add_argument("--channel", default=None,
                    help="signal channel (default: manifest's, else accel, else ay, else y)")

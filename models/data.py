@@ -24,7 +24,7 @@ from faultgen.io.parquet import read_schema_names, read_table
 #: Scalar columns read along with the signal (those present in the file).
 META_COLUMNS = ("recording_id", "source", "label", "fault", "fs", "rpm", "bpfo_hz", "n_balls",
                 "ball_diameter", "pitch_diameter", "contact_angle", "defect_width", "snr_db",
-                "duration", "seed")
+                "duration", "seed", "fault_visibility")
 
 #: Default channel preference when the manifest names none: the housing accelerometer a real rig
 #: has, else the vertical shaft acceleration at the test bearing (an acceleration like a real
@@ -170,3 +170,19 @@ def read_split(data_dir, split: str, channel: str | None = None, ds=None) -> Row
     """All rows of one split of a checked dataset folder (the rows' fs must agree with the manifest)."""
     ds = ds if ds is not None else open_dataset(data_dir)
     return read_files(ds.split_files(split), channel=channel, manifest=ds.manifest, ds=ds)
+
+
+def drop_invisible(batch: RowBatch, min_visibility: float) -> tuple[RowBatch, int]:
+    """``batch`` without the faulty recordings whose static ``fault_visibility`` (share of ball load
+    lost in the spall, :func:`faultgen.physics.simulate.static_visibility`) is below
+    ``min_visibility``: a spall the balls meet unloaded cannot show, so its label teaches noise.
+    Healthy rows and rows without a visibility (real data, cage faults) are kept.  Returns
+    (batch, number dropped)."""
+    vis = pd.to_numeric(batch.meta["fault_visibility"], errors="coerce").to_numpy(float)
+    faulty = batch.meta["fault"].astype(str).to_numpy() != "healthy"
+    drop = faulty & np.isfinite(vis) & (vis < min_visibility)
+    if not drop.any():
+        return batch, 0
+    keep = np.flatnonzero(~drop)
+    return RowBatch(batch.meta.iloc[keep].reset_index(drop=True), [batch.signals[i] for i in keep],
+                    batch.channel), int(drop.sum())

@@ -24,7 +24,8 @@ from faultgen.errors import FaultgenError, ParameterError
 from . import baselines
 from .artifacts import MODEL_NAMES, CNNModel, load_model, new_model
 from .classes import manifest_classes
-from .data import SPLITS, default_channel, file_columns, load_manifest, manifest_fs, open_dataset, read_split
+from .data import (SPLITS, default_channel, drop_invisible, file_columns, load_manifest, manifest_fs, open_dataset,
+                   read_split)
 from .metrics import evaluate_probabilities, jsonable, prob_columns
 from .windows import WindowSpec, make_windows
 
@@ -111,12 +112,15 @@ def _timed_predict(model, windows) -> tuple[np.ndarray, float]:
 def train(data_dir, model="all", out_dir="runs/default", seed: int = 0, epochs: int | None = None,
           batch_size: int | None = None, lr: float | None = None, patience: int | None = None,
           channel: str | None = None, window: int | None = None, hop: int | None = None,
-          fs: float | None = None, progress: bool = True, prewhiten: bool | None = None) -> dict:
+          fs: float | None = None, progress: bool = True, prewhiten: bool | None = None,
+          min_visibility: float | None = None) -> dict:
     """Train ``model`` (``'all'`` or one of :data:`models.MODEL_NAMES`) on ``data_dir``.
 
     ``epochs``/``batch_size``/``lr``/``patience``/``prewhiten`` are CNN settings (defaults
     :data:`CNN_DEFAULTS`; ``prewhiten`` whitens each window's spectrum before the network);
-    ``channel``/``window``/``hop``/``fs`` override :func:`resolve_spec`.  Writes
+    ``channel``/``window``/``hop``/``fs`` override :func:`resolve_spec`.  ``min_visibility`` drops
+    faulty train/validation recordings whose static fault visibility is below it
+    (:func:`models.data.drop_invisible`; the test split is kept whole).  Writes
     ``out_dir/<model>/``, ``out_dir/<model>/test_predictions.csv``, ``out_dir/metrics.json``
     (replaced on every run) and ``out_dir/report.md`` + PNGs.  Returns the metrics dict.
     """
@@ -139,6 +143,12 @@ def train(data_dir, model="all", out_dir="runs/default", seed: int = 0, epochs: 
         batches["validation"] = read_split(data_dir, "validation", ch, ds=ds)
     else:
         log("no validation split: CNN trains all epochs, feature models use their default settings")
+    if min_visibility is not None:
+        if not 0.0 <= min_visibility <= 1.0:
+            raise ParameterError("min_visibility", min_visibility, "must be a fraction in [0, 1]")
+        for s_ in list(batches):
+            batches[s_], n_drop = drop_invisible(batches[s_], min_visibility)
+            log(f"{s_}: dropped {n_drop} faulty recordings with fault_visibility < {min_visibility:g}")
     batches["test"] = read_split(data_dir, "test", ch, ds=ds)
     _check_disjoint(batches)
     spec = resolve_spec(data_dir, ch, window, hop, fs, batches["train"])

@@ -132,3 +132,19 @@ def test_unknown_kind_and_old_format_are_refused(mc_run, mc_dataset, tmp_path, c
     (d / "config.json").write_text(json.dumps({**cfg, "format_version": 1}))
     with pytest.raises(FaultgenError, match="retrain"):
         load_model(d)
+
+
+def test_drop_invisible_keeps_healthy_and_unknown_visibility():
+    import numpy as np
+    import pandas as pd
+
+    from models.data import RowBatch, drop_invisible
+
+    meta = pd.DataFrame({"recording_id": list("abcde"), "fault": ["healthy", "outer", "outer", "inner", "outer"],
+                         "fault_visibility": [np.nan, 0.01, 0.5, 0.04, np.nan]})
+    b = RowBatch(meta, [np.zeros(4, np.float32) + i for i in range(5)], "accel")
+    kept, n = drop_invisible(b, 0.05)
+    assert n == 2 and kept.meta["recording_id"].tolist() == ["a", "c", "e"]
+    assert [float(s[0]) for s in kept.signals] == [0.0, 2.0, 4.0]
+    same, n0 = drop_invisible(b, 0.0)
+    assert n0 == 0 and same is b

@@ -54,3 +54,18 @@ def test_bad_signal_is_an_error():
         envelope_prominence_db(np.array([1.0, np.nan] * 20), FS, 100.0)
     with pytest.raises(ValueError):
         envelope_prominence_db(np.zeros(1000), 1000.0, 200.0)  # lines above Nyquist
+
+
+def test_static_visibility_of_simulated_spalls():
+    from faultgen.physics.scenario import Scenario
+    from faultgen.physics.simulate import build_system, static_visibility
+
+    def vis(**kw):
+        return static_visibility(build_system(Scenario(duration=0.05, settle_time=0.0, **kw)))
+
+    assert vis(fault="outer") > 0.5                               # bottom: in the gravity load zone
+    assert vis(fault="outer", defect_angle=math.radians(90)) == 0.0  # top: the balls there carry nothing
+    assert vis(fault="inner") == pytest.approx(1.0)               # turns through the zone; 0.2 mm drop
+    assert 0 < vis(fault="inner", inner_defect_width=0.05e-3) < 1  # a tiny drop: a share of the load
+    assert math.isnan(vis(fault="healthy")) and math.isnan(vis(fault="cage"))
+    assert vis(fault="inner+outer", defect_angle=math.radians(90)) == pytest.approx(1.0)

@@ -550,6 +550,36 @@ def add_noise(x: np.ndarray, snr_db, rng: np.random.Generator) -> np.ndarray:
     return x + sigma * rng.standard_normal(x.shape)
 
 
+def static_visibility(sysa: SystemArrays, bearing: int = 1) -> float:
+    """Static visibility of the test bearing's spalls (:func:`faultgen.analysis.visibility.load_drop_fraction`):
+    the share of the most loaded ball's Hertz load that a ball loses in a spall, from the static
+    equilibrium ``sysa.u0``; the largest over the bearing's spalls, NaN without a spall.
+
+    Outer race: the ball at the spall's centre angle.  Inner race and ball spot: the most loaded
+    ball, since the spall turns through the load zone (inner: once per shaft turn; ball: the spot
+    meets a race once per spin while the ball crosses the zone) -- the drop against either race
+    for a ball spot.  A cage irregularity has no drop: it does not count here."""
+    from faultgen.analysis.visibility import load_drop_fraction
+
+    br = sysa.bearings[bearing]
+    u = sysa.u0
+    rx = u[br["ix"]] - (u[br["hx"]] if br["hx"] >= 0 else 0.0)
+    ry = u[br["iy"]] - (u[br["hy"]] if br["hy"] >= 0 else 0.0)
+    d_max = math.hypot(rx, ry) - br["cr"]
+    best = float("nan")
+    for de in sysa.defects[br["defect_start"]:br["defect_stop"]]:
+        if de["kind"] == core.DEFECT_OUTER:
+            centre = de["angle0"] + 0.5 * de["span"]
+            v = load_drop_fraction(rx * math.cos(centre) + ry * math.sin(centre) - br["cr"], d_max, de["cd"])
+        elif de["kind"] in (core.DEFECT_INNER, core.DEFECT_BALL):
+            drop = max(de["cd"], de["cd_inner"]) if de["kind"] == core.DEFECT_BALL else de["cd"]
+            v = load_drop_fraction(d_max, d_max, drop)
+        else:
+            continue
+        best = v if not best == best else max(best, v)
+    return best
+
+
 def simulate(sc: Scenario, recording_id: str | None = None):
     """Simulate one Scenario -> :class:`faultgen.physics.recording.Recording`.
 
@@ -585,6 +615,7 @@ def simulate(sc: Scenario, recording_id: str | None = None):
             a = a + sc.accel_noise_rms * rng_m.standard_normal(a.size)
         chans["accel"] = sensors.quantize(decimate(a, q), sc.adc_bits)
     meta = scenario_metadata(sc, recording_id)
+    meta["fault_visibility"] = static_visibility(sysa)
     meta["integrator_steps"] = int(raw.steps)
     meta["integrator_rejected"] = int(raw.rejected)
     return Recording(chans, sc.fs, meta)
