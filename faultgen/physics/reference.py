@@ -11,8 +11,9 @@ angular spans and drops are recomputed from W, H and the radii with the direct (
 cancellation-free) circle–edge formulas, the ball spin speed follows from the cage speed and
 the geometry, omega_s = omega_c (R_i + R_o + 2 r) / (2 r) (rolling on the outer race, contact
 angle 0), not from the record, and :func:`reference_events` finds the entry/exit times by
-bisection of sign changes instead of the closed form.  Only the spall's position at phi = 0
-(``angle0``), its kind, profile, ball index, W and H are shared inputs.
+bisection of sign changes instead of the closed form.  Shared inputs: the bearing record (k_b,
+C_r, cage speed and angle, raceway and ball radii, cage-fault amplitude/phase) and, per defect,
+its position at phi = 0 (``angle0``), kind, profile, ball index, W and H.
 """
 from __future__ import annotations
 
