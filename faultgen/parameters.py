@@ -28,6 +28,12 @@ GROUPS = ("rig", "bearing", "defect", "operating", "measurement", "numerics")
 #: Append new kinds at the end (the canonical label of every existing name stays put: outer = 1).
 FAULT_KINDS = ("outer", "inner", "ball", "cage")
 HEALTHY = "healthy"
+#: The size parameters of each fault kind: a row without that kind records them as 0, not as the
+#: unused defaults (so a table of rows never shows a spall that was not simulated).
+KIND_SIZE_PARAMETERS = {"outer": ("defect_width", "defect_depth"),
+                        "inner": ("inner_defect_width", "inner_defect_depth"),
+                        "ball": ("ball_defect_width", "ball_defect_depth"),
+                        "cage": ("cage_irregularity",)}
 
 
 def fault_names(kinds=FAULT_KINDS) -> tuple[str, ...]:

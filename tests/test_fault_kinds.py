@@ -311,7 +311,13 @@ def test_recipe_with_new_kinds_generates_labelled_rows(tmp_path):
     assert sorted(row["fault"] for row in t) == sorted(classes)
     for row in t:
         assert classes[row["label"]] == row["fault"]
-        assert 0.18e-3 <= row["inner_defect_width"] <= 1.02e-3
-        assert row["inner_defect_depth"] == pytest.approx(0.28e-3, rel=1e-12)
-        assert row["defect_ball"] in (0, 4, 8) and row["cage_irregularity"] == pytest.approx(0.5 * math.pi / 180)
+        kinds = set(row["fault"].split("+"))
+        if "inner" in kinds:
+            assert 0.18e-3 <= row["inner_defect_width"] <= 1.02e-3
+            assert row["inner_defect_depth"] == pytest.approx(0.28e-3, rel=1e-12)
+        else:  # sizes of kinds a row does not have are recorded as 0
+            assert row["inner_defect_width"] == 0.0 and row["inner_defect_depth"] == 0.0
+        assert row["defect_ball"] in (0, 4, 8)
+        assert row["cage_irregularity"] == (pytest.approx(0.5 * math.pi / 180) if "cage" in kinds else 0.0)
+        assert (row["defect_width"] > 0) == ("outer" in kinds)
         assert np.all(np.isfinite(row["ay"]))

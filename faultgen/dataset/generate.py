@@ -29,6 +29,7 @@ import numpy as np
 
 from faultgen.errors import FaultgenError, ParameterError
 from faultgen.dataset.recipe import SPLITS, Recipe
+from faultgen.parameters import KIND_SIZE_PARAMETERS
 
 STATE_FILE = ".faultgen-recipe.json"  # present while a run is unfinished: the folder is faultgen's
 MANIFEST = "manifest.json"
@@ -141,9 +142,11 @@ def simulate_recording(recipe: Recipe, i: int, fault: str, split: str, rtol: flo
     if len(recipe.fault_kinds) > 1:  # multi-label view: one 0/1 column per fault kind of the class list
         for kind, hot in zip(recipe.fault_kinds, recipe.multi_hot(fault)):
             row[f"has_{kind}"] = hot
-    if fault == "healthy":  # no spall: record the defect parameters as 0, not the unused defaults
-        row["defect_width"] = 0.0
-        row["defect_depth"] = 0.0
+    present = set(fault.split("+"))
+    for kind, names in KIND_SIZE_PARAMETERS.items():  # kinds not simulated: sizes 0, not unused defaults
+        if kind not in present:
+            for name in names:
+                row[name] = 0.0
     for k in ("integrator_steps", "integrator_rejected"):
         row[k] = int(row[k])
     return row

@@ -23,7 +23,7 @@ CHANNELS = {
 CORE_COLUMNS = {
     "recording_id": (pa.string(), "", "unique id of the recording"),
     "source": (pa.string(), "", "'faultgen' or the real dataset name ('cwru', 'mfpt')"),
-    "label": (pa.int8(), "", "0 = healthy, 1 = outer-race defect, -1 = other/unknown"),
+    "label": (pa.int8(), "", "index of `fault` in the dataset's classes (manifest); real rows: 0 healthy, 1 outer, -1 other"),
     "fault": (pa.string(), "", "'healthy', 'outer', or another fault name for real data"),
     "fs": (pa.float64(), "Hz", "sampling rate"),
     "rpm": (pa.float64(), "rev/min", "shaft speed"),
@@ -41,7 +41,6 @@ CORE_COLUMNS = {
     "schema_version": (pa.int32(), "", "faultgen row-schema version"),
 }
 
-LABELS = {"healthy": 0, "outer": 1}
 SIGNAL_TYPE = pa.list_(pa.float32())
 
 
