@@ -238,12 +238,3 @@ class ShardIterableDataset(_IterableDataset):
                     for st in range(0, sig.shape[1] - self.window + 1, self.hop):
                         x = torch.from_numpy(np.ascontiguousarray(sig[:, st:st + self.window]))
                         yield (self.transform(x) if self.transform else x), int(lab)
-
-
-def load_table(root, split=None, columns=None, verify: bool = True):
-    """The dataset (or one split) as a pandas DataFrame via pyarrow.dataset (checked first)."""
-    import pyarrow.dataset as pads
-
-    ds = open_checked(root, verify)
-    paths = [str(p) for s in ([split] if split else SPLITS) for p in shard_paths(root, s, ds=ds)]
-    return pads.dataset(paths, format="parquet").to_table(columns=columns).to_pandas()
