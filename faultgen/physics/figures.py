@@ -1,4 +1,5 @@
-"""`make figures`: the paper's Figs. 3–5 (and a Campbell diagram) for the `paper` rig at 1500 rpm.
+"""`make figures`: the paper's Figs. 3–5 (and a Campbell diagram) for the `paper` rig at 1500 rpm,
+and one figure per fault kind (outer, inner, ball, cage) on the CWRU 6205-2RS at 1797 rpm.
 
     python -m faultgen.physics.figures --out figures
 """
@@ -9,7 +10,7 @@ from pathlib import Path
 
 
 def make_figures(out="figures", duration=2.0):
-    from faultgen.physics.plots import campbell_plot, response_figure, spectrum_figure
+    from faultgen.physics.plots import campbell_plot, fault_kind_figure, response_figure, spectrum_figure
     from faultgen.physics.scenario import Scenario
     from faultgen.physics.simulate import simulate
 
@@ -23,6 +24,16 @@ def make_figures(out="figures", duration=2.0):
         spectrum_figure(healthy, defect, out / "fig5_spectra.png"),
         campbell_plot({"rig": "paper"}, 2.0e7, out=out / "campbell_paper.png"),
     ]
+    # one figure per fault kind on the CWRU drive-end bearing at 1797 rpm (0.5 mm spalls, 0.28 mm deep)
+    cwru = Scenario(bearing="6205-2RS", rpm=1797.0, duration=duration, fs=20000.0, snr_db=20.0)
+    twin = simulate(cwru)
+    kinds = {"outer": dict(defect_width=0.5e-3, defect_depth=0.28e-3),
+             "inner": dict(inner_defect_width=0.5e-3, inner_defect_depth=0.28e-3),
+             "ball": dict(ball_defect_width=0.5e-3, ball_defect_depth=0.28e-3),
+             "cage": dict(cage_irregularity=0.05)}
+    for kind, kw in kinds.items():
+        rec = simulate(cwru.replace(fault=kind, **kw))
+        paths.append(fault_kind_figure(twin, rec, kind, out / f"fault_{kind}.png"))
     return paths
 
 

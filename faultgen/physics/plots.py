@@ -117,3 +117,51 @@ def spectrum_figure(healthy, defect, out, channel="y", f_max=600.0) -> Path:
     fig.savefig(out, dpi=120)
     plt.close(fig)
     return out
+
+
+#: Expected squared-envelope lines per fault kind: (label, frequency from the row's *_hz columns).
+KIND_LINES = {
+    "outer": lambda m: [(f"{h}xBPFO", h * m["bpfo_hz"]) for h in (1, 2, 3)],
+    "inner": lambda m: [("BPFI", m["bpfi_hz"]), ("BPFI-fr", m["bpfi_hz"] - m["rpm"] / 60),
+                        ("BPFI+fr", m["bpfi_hz"] + m["rpm"] / 60), ("fr", m["rpm"] / 60)],
+    "ball": lambda m: [("2xBSF", 2 * m["bsf_hz"]), ("2xBSF-FTF", 2 * m["bsf_hz"] - m["ftf_hz"]),
+                       ("2xBSF+FTF", 2 * m["bsf_hz"] + m["ftf_hz"]), ("BSF", m["bsf_hz"])],
+    "cage": lambda m: [("FTF", m["ftf_hz"]), ("BPFO-FTF", m["bpfo_hz"] - m["ftf_hz"]),
+                       ("BPFO+FTF", m["bpfo_hz"] + m["ftf_hz"])],
+}
+
+
+def fault_kind_figure(healthy, faulty, kind: str, out, channel: str = "ay", t_window: float = 0.1) -> Path:
+    """Time signal and squared-envelope spectrum of a faulty recording beside its healthy twin,
+    with the kind's expected lines (:data:`KIND_LINES`) marked."""
+    from faultgen.analysis.features import envelope_spectrum
+
+    plt = _plt()
+    lines = KIND_LINES[kind](faulty.meta)
+    f_max = 1.3 * max(f for _, f in lines)
+    fig, axs = plt.subplots(2, 1, figsize=(10, 6))
+    n = int(t_window * faulty.fs)
+    t = np.arange(n) / faulty.fs * 1e3
+    axs[0].plot(t, healthy.channels[channel][:n], lw=0.6, color="0.6", label="healthy")
+    axs[0].plot(t, faulty.channels[channel][:n], lw=0.6, label=kind)
+    axs[0].set_xlabel("time [ms]")
+    axs[0].set_ylabel(f"{channel}")
+    axs[0].legend(fontsize=8)
+    for rec, style, lab in ((healthy, dict(color="0.6"), "healthy"), (faulty, {}, kind)):
+        f, a = envelope_spectrum(rec.channels[channel][None, :], rec.fs)
+        sel = (f > 0) & (f < f_max)
+        axs[1].semilogy(f[sel], a[0, sel], lw=0.7, label=lab, **style)
+    for name, f0 in lines:
+        axs[1].axvline(f0, color="r", ls=":", lw=0.8)
+        axs[1].text(f0, axs[1].get_ylim()[1], name, rotation=90, va="top", ha="right", fontsize=7, color="r")
+    axs[1].set_xlabel("frequency [Hz]")
+    axs[1].set_ylabel("squared envelope")
+    axs[1].legend(fontsize=8)
+    fig.suptitle(f"{kind} fault, {faulty.meta['bearing']} at {faulty.meta['rpm']:.0f} rpm: {channel} and its "
+                 "squared-envelope spectrum, expected lines dotted", fontsize=10)
+    fig.tight_layout()
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
