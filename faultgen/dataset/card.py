@@ -20,7 +20,7 @@ def _defect_columns():
 
 
 #: Columns shown for faulty recordings only (the defect group of the table).
-DEFECT_COLUMNS = _defect_columns()
+DEFECT_COLUMNS = _defect_columns() | {"fault_visibility"}
 
 
 #: Fault kind -> (row column of its characteristic frequency, multiple) drawn in the examples:
@@ -45,7 +45,8 @@ def write_card(out, manifest: dict) -> Path:
     card.mkdir(exist_ok=True)
     ds = pads.dataset(str(out / "data"), format="parquet")
     have = set(ds.schema.names)
-    columns = param_columns()
+    # the parameters, plus the static fault visibility of faulty rows (share of ball load lost in the spall)
+    columns = param_columns() + [("fault_visibility", 1.0, "fault visibility (load-drop share)")]
     cols = [c for c, _, _ in columns if c in have] + ["label", "split", "bearing"]
     meta = ds.to_table(columns=cols).to_pandas()
     classes = manifest_classes(manifest)
