@@ -31,8 +31,9 @@ from ..artifacts import CONFIG_FILE, MODEL_NAMES, DiagnoserModel, load_model
 from ..classes import HEALTHY
 from ..metrics import THRESHOLD, classification_metrics, jsonable
 from ..windows import WindowSpec, make_windows
-from .plots import PLOTS, plot_envelope_spectra, plot_per_recording, plot_score_distributions
+from .plots import PLOTS, plot_confusion_matrices, plot_envelope_spectra, plot_per_recording, plot_score_distributions
 from .rates import audit_rates, harmonize_rates, rows_to_batch
+from .scoring import balanced_accuracy, confusion, macro_f1, recording_class, score_groups
 from .report import REPORT_FILE, write_real_report
 
 METRICS_FILE = "real_metrics.json"
@@ -118,8 +119,44 @@ def _evaluate_one(name, model, rows, groups, cache) -> tuple[dict, dict]:
                                              "frac_windows_outer": float(r.frac_windows_outer),
                                              "prediction": "outer" if r.p_defect > THRESHOLD else "healthy"}
                             for r in rec.itertuples()}
+    res["multiclass"], res["not_scored"] = _class_scores(model.classes, w, P, rows)
     windows_out = {"recording_id": w.recording_id.astype(str), "label": w.label, "p": p}
     return res, windows_out
+
+
+def _class_scores(classes, w, P, rows) -> tuple[dict, list[str]]:
+    """Scores in the model's own classes (:mod:`models.sim2real.scoring`): a recording is scored iff
+    its ``fault`` is one of ``classes``; per recording the class of the largest mean window
+    probability; per-group balanced accuracy / macro-F1 with stratified bootstrap intervals over
+    recordings; per window the same metrics (no interval: windows of one recording are not
+    independent); the confusion matrix of the overall set."""
+    classes = list(classes)
+    meta = {r["recording_id"]: r for r in rows}
+    rid_w = w.recording_id.astype(str)
+    order = list(dict.fromkeys(rid_w.tolist()))
+    scored = [rid for rid in order if recording_class(meta[rid].get("fault"), classes) >= 0]
+    not_scored = [r["recording_id"] for r in rows if recording_class(r.get("fault"), classes) < 0]
+    probs, y, yhat = {}, [], []
+    for rid in scored:
+        pm = P[rid_w == rid].mean(axis=0)
+        probs[rid] = pm
+        y.append(recording_class(meta[rid].get("fault"), classes))
+        yhat.append(int(np.argmax(pm)))
+    recs = [{"recording_id": rid, **{k: meta[rid].get(k) for k in
+             ("fault", "fault_size_in", "fault_position", "load_hp", "dataset")}} for rid in scored]
+    groups = score_groups(recs, y, yhat, classes) if scored else {}
+    wm = np.isin(rid_w, scored)
+    wy = np.array([recording_class(meta[r].get("fault"), classes) for r in rid_w[wm]], dtype=int)
+    wp = np.argmax(P[wm], axis=1) if wm.any() else np.zeros(0, dtype=int)
+    return {"classes": classes, "decision": "argmax of the mean window probabilities",
+            "groups": groups,
+            "confusion_matrix": confusion(y, yhat, len(classes)),
+            "window": {"n": int(wm.sum()), "balanced_accuracy": balanced_accuracy(wy, wp) if wm.any() else None,
+                       "macro_f1": macro_f1(wy, wp) if wm.any() else None,
+                       "confusion_matrix": confusion(wy, wp, len(classes))},
+            "per_recording": {rid: {"true": classes[t], "predicted": classes[ph],
+                                    **{f"p_{c}": float(probs[rid][k]) for k, c in enumerate(classes)}}
+                              for rid, t, ph in zip(scored, y, yhat)}}, not_scored
 
 
 def _record_scores(rows) -> dict:
@@ -193,7 +230,8 @@ def evaluate_real(run_dir, realdata_dir, out_dir=None, models=None, dataset_dir=
         recordings.append({
             "recording_id": rid, "dataset": r.get("dataset"), "path": r.get("path"),
             "file_number": r.get("file_number"), "label": int(r["label"]), "fault": r.get("fault"),
-            "fault_size_in": r.get("fault_size_in"), "load_hp": r.get("load_hp"), "rpm": r.get("rpm"),
+            "fault_size_in": r.get("fault_size_in"),
+            "fault_position": r.get("fault_position"), "load_hp": r.get("load_hp"), "rpm": r.get("rpm"),
             "bpfo_hz": r.get("bpfo_hz"), "fs_file": r["fs_file"], "fs_common": float(r["fs"]),
             "duration_s": float(np.asarray(r["accel"]).size / float(r["fs"])),
             "channel": r.get("channel"), "role": recording_role(rid, groups), **recscore[rid]})
@@ -223,6 +261,7 @@ def evaluate_real(run_dir, realdata_dir, out_dir=None, models=None, dataset_dir=
     plots["table"] = plot_per_recording(metrics, out_dir / PLOTS["table"])
     synth = _synthetic_examples(dataset_dir, log) if dataset_dir is not None else []
     plots["spectra"] = plot_envelope_spectra(hrows, groups, synth, out_dir / PLOTS["spectra"])
+    plots["confusion"] = plot_confusion_matrices(metrics, out_dir)
     write_real_report(out_dir, metrics, plots)
     log(f"wrote {out_dir / METRICS_FILE} and {out_dir / REPORT_FILE}")
     return metrics

@@ -15,6 +15,8 @@ PLOTS = {
     "spectra": "real_envelope_spectra.png",
     "table": "real_per_recording.png",
 }
+#: Per-model confusion matrix PNG (overall scored set, per recording, the model's classes).
+CONFUSION_PNG = "real_confusion_{model}.png"
 
 
 # -- plots ----------------------------------------------------------------------------------------------
@@ -145,4 +147,38 @@ def plot_envelope_spectra(rows, groups, synthetic, out: Path, n_harmonics: int =
     fig.tight_layout()
     fig.savefig(out, dpi=110)
     plt.close(fig)
+    return out
+
+
+def plot_confusion_matrices(metrics: dict, out_dir: Path) -> dict:
+    """One PNG per model: the per-recording confusion matrix of the overall scored set in the
+    model's classes (rows true, columns predicted).  Returns model -> path."""
+    plt = _plt()
+    out = {}
+    for name, m in metrics["models"].items():
+        mc = m.get("multiclass") or {}
+        cm = np.asarray(mc.get("confusion_matrix") or [], dtype=int)
+        classes = mc.get("classes") or []
+        if cm.size == 0:
+            continue
+        fig, ax = plt.subplots(figsize=(1.2 * len(classes) + 2.0, 1.1 * len(classes) + 1.6))
+        ax.imshow(cm, cmap="Blues", vmin=0)
+        for i in range(cm.shape[0]):
+            for j in range(cm.shape[1]):
+                ax.text(j, i, str(cm[i, j]), ha="center", va="center",
+                        color="white" if cm[i, j] > cm.max() / 2 else "black")
+        ax.set_xticks(range(len(classes)), classes)
+        ax.set_yticks(range(len(classes)), classes)
+        ax.set_xlabel("predicted")
+        ax.set_ylabel("true")
+        ba = ((mc.get("groups") or {}).get("overall") or {}).get("balanced_accuracy") or {}
+        t = f"{name}: per recording"
+        if ba.get("value") is not None:
+            t += f", BA {ba['value']:.2f} [{ba['low']:.2f}, {ba['high']:.2f}]"
+        ax.set_title(t, fontsize=9)
+        fig.tight_layout()
+        path = Path(out_dir) / CONFUSION_PNG.format(model=name)
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        out[name] = path
     return out

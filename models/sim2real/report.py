@@ -63,6 +63,7 @@ def write_real_report(out_dir, metrics: dict, plots: dict) -> Path:
                 L.append(f"| {n} | {lvl} | {r['n']} | {_fmt(r['balanced_accuracy'])} | {_fmt(r['roc_auc'])} | "
                          f"{_fmt(r['recall_outer'])} | {_fmt(r['specificity_healthy'])} | {_cm(r)} |")
         L.append("")
+    L += class_score_section(metrics, plots.get("confusion") or {})
     names = list(metrics["models"])
     L += ["## p_defect per recording", "",
           "| recording | role | label | size [in] | load [hp] | rpm | fs file → common [Hz] | kurtosis | rms [g] | env. score (whole record) | "
@@ -95,6 +96,46 @@ def write_real_report(out_dir, metrics: dict, plots: dict) -> Path:
     return path
 
 
+def ci(b: dict | None, d: int = 2) -> str:
+    """``0.83 [0.71, 0.95]`` of a :func:`models.sim2real.scoring.bootstrap_interval` result."""
+    if not b or b.get("value") is None:
+        return "–"
+    return f"{b['value']:.{d}f} [{b['low']:.{d}f}, {b['high']:.{d}f}]"
+
+
+def _npc(g: dict) -> str:
+    return ", ".join(f"{c} {n}" for c, n in g["n_per_class"].items())
+
+
+def class_score_section(metrics: dict, confusion_pngs: dict) -> list[str]:
+    """Markdown: per model, per-group per-recording balanced accuracy and macro-F1 (bootstrap 95 %
+    intervals over recordings) in the model's classes, the per-window figures, the not-scored list."""
+    L = ["## Per recording in the model's classes (bootstrap 95 % intervals)", "",
+         "A recording is scored iff its fault is one of the model's classes; prediction = class of the "
+         "largest mean window probability. Interval: percentile bootstrap over recordings, resampled "
+         "with replacement within each true class (B = 2000, seed 0). Fault size / kind / position groups "
+         "hold the faulty recordings with that value plus the healthy recordings of the same dataset; "
+         "load and dataset groups every scored recording with that value. With one healthy recording the "
+         "healthy class never varies in the bootstrap: the intervals show the spread over fault recordings only.", ""]
+    for name, m in metrics["models"].items():
+        mc = m.get("multiclass")
+        if not mc:
+            continue
+        L += [f"### {name} ({', '.join(mc['classes'])})", "",
+              "| group | n | n per class | bal. acc [95 % CI] | macro-F1 [95 % CI] |", "|---|---|---|---|---|"]
+        for g, r in mc["groups"].items():
+            L.append(f"| {g} | {r['n']} | {_npc(r)} | {ci(r['balanced_accuracy'])} | {ci(r['macro_f1'])} |")
+        w = mc["window"]
+        L += ["", f"Per window (overall scored set, {w['n']} windows): balanced accuracy {_fmt(w['balanced_accuracy'])}, "
+              f"macro-F1 {_fmt(w['macro_f1'])}.", ""]
+        if m.get("not_scored"):
+            L += [f"Not scored (fault not in the model's classes): {', '.join(m['not_scored'])}.", ""]
+        p = confusion_pngs.get(name)
+        if p is not None:
+            L += [f"![confusion {name}]({Path(p).name})", ""]
+    return L
+
+
 def format_summary(metrics: dict) -> str:
     head = f"{'model':<10} {'diagn. rec BA/AUC':>18} {'diagn. win BA':>13} {'197-200 rec BA':>14} {'all outer rec BA/AUC':>21} {'all outer win BA':>16}"
     lines = [head, "-" * len(head)]
@@ -111,4 +152,9 @@ def format_summary(metrics: dict) -> str:
                      f"{ba('diagnosable', 'window'):>13} {ba('197-200', 'recording'):>14} "
                      f"{ba('all_cwru_outer', 'recording') + '/' + auc('all_cwru_outer', 'recording'):>21} "
                      f"{ba('all_cwru_outer', 'window'):>16}")
+    lines += ["", "per recording in the model's classes, overall: balanced accuracy [bootstrap 95 % CI] (n)"]
+    for name, m in metrics["models"].items():
+        o = ((m.get("multiclass") or {}).get("groups") or {}).get("overall")
+        if o:
+            lines.append(f"{name:<10} {ci(o['balanced_accuracy']):>20} (n {o['n']}: {_npc(o)})")
     return "\n".join(lines)
