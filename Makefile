@@ -39,10 +39,10 @@ train: dataset
 clean:
 	rm -rf $(VENV) runs figures datasets/default
 
-# sim-to-real: train only on the sim2real recipe, evaluate on the real recordings in $(REALDATA)
-datasets/sim2real/manifest.json: $(STAMP) datasets/sim2real.toml
-	$(FG) generate datasets/sim2real.toml --out datasets/sim2real --jobs 2
-
-sim2real: datasets/sim2real/manifest.json
-	$(FG) train --data datasets/sim2real --model all --prewhiten --out runs/sim2real
-	$(FG) sim2real-eval --run runs/sim2real --realdata $(REALDATA) --data datasets/sim2real --out runs/sim2real
+# sim-to-real, two tracks (models/sim2real/tracks.py): zero-shot (faultgen data only) and
+# healthy-calibrated (faultgen calibrate on the healthy CWRU 97 only), per task: binary
+# (datasets/sim2real.toml) and 4-class (datasets/multiclass.toml, skipped while it does not exist);
+# report runs/sim2real/report.md + sim2real_metrics.json. Never trains, selects, thresholds or stops
+# early on a real fault recording.
+sim2real: $(STAMP)
+	$(PY) -m models.sim2real.tracks --realdata $(REALDATA) --out runs/sim2real --jobs 2 --faultgen $(FG)

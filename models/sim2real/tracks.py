@@ -1,0 +1,221 @@
+"""``make sim2real``: the zero-shot and healthy-calibrated tracks, per task, and their common report.
+
+``python -m models.sim2real.tracks --realdata DIR --out runs/sim2real [--jobs 2]`` runs, with the
+same ``faultgen`` commands a user would type (each step timed):
+
+* **zero-shot** — per task: ``faultgen generate RECIPE`` (faultgen data only), ``faultgen train
+  --model all --prewhiten``, ``faultgen sim2real-eval``;
+* **calibrated** — ``faultgen import cwru 97.mat`` and ``faultgen calibrate`` on the healthy CWRU
+  97 **only** (``--bearing 6205-2RS --rpm 1796 --fs 12000``), then per task a derived recipe
+  (:func:`derived_recipe`: the base recipe plus ``[dataset] calibration = "rig_cwru97.toml"``),
+  generated, trained and evaluated the same way.
+
+Tasks (``--task NAME=RECIPE``, default ``binary=datasets/sim2real.toml`` and
+``4class=datasets/multiclass.toml``): a task whose recipe does not exist is skipped with a message,
+so the 4-class task runs as soon as the recipe lands.  A dataset is regenerated only when its
+recipe (or the calibration) is newer than its manifest.
+
+Writes ``OUT/<track>/<task>/`` (the run, ``real_eval/``), ``OUT/report.md`` (one table per track
+and task: per-group per-recording balanced accuracy with bootstrap 95 % intervals, every model and
+the classical diagnosers side by side) and ``OUT/sim2real_metrics.json`` (the same numbers plus the
+wall time of every step).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import shlex
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from .evaluate import METRICS_FILE
+from .report import ci
+
+DEFAULT_TASKS = (("binary", "datasets/sim2real.toml"), ("4class", "datasets/multiclass.toml"))
+TRACKS = ("zero_shot", "calibrated")
+TRACK_TITLES = {"zero_shot": "zero-shot (trained on faultgen data only)",
+                "calibrated": "healthy-calibrated (rig fitted on the healthy CWRU 97 only)"}
+RIG = "rig_cwru97.toml"
+CWRU_HEALTHY = "cwru/normal_baseline/97.mat"
+CALIBRATE_ARGS = ("--bearing", "6205-2RS", "--rpm", "1796", "--fs", "12000")
+REPORT = "report.md"
+METRICS = "sim2real_metrics.json"
+
+
+def derived_recipe(base, calibration, out) -> Path:
+    """Write ``out``: the text of recipe ``base`` with ``calibration = "<path of calibration relative
+    to out>"`` and ``name = "<name>-calibrated"`` in its ``[dataset]`` table."""
+    base, calibration, out = Path(base), Path(calibration), Path(out)
+    text = base.read_text(encoding="utf-8")
+    if not re.search(r"(?m)^\[dataset\]\s*$", text):
+        raise ValueError(f"{base} has no [dataset] table")
+    if re.search(r"(?m)^\s*calibration\s*=", text):
+        raise ValueError(f"{base} already sets a calibration")
+    rel = Path(os.path.relpath(calibration.resolve(), out.parent.resolve())).as_posix()
+    text = re.sub(r'(?m)^(name\s*=\s*")([^"]*)(")', r"\1\2-calibrated\3", text, count=1)
+    text = re.sub(r"(?m)^\[dataset\]\s*$", f'[dataset]\ncalibration = "{rel}"', text, count=1)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(f"# derived from {base} by models.sim2real.tracks: + the healthy-recording calibration\n" + text,
+                   encoding="utf-8")
+    return out
+
+
+class Runner:
+    def __init__(self, fg: list[str], log=print):
+        self.fg, self.log, self.steps = fg, log, []
+
+    def __call__(self, label: str, *args) -> float:
+        cmd = [*self.fg, *map(str, args)]
+        self.log(f"[sim2real] {label}: {' '.join(shlex.quote(c) for c in cmd)}")
+        t0 = time.perf_counter()
+        subprocess.run(cmd, check=True)
+        dt = time.perf_counter() - t0
+        self.steps.append({"step": label, "wall_s": round(dt, 1)})
+        self.log(f"[sim2real] {label}: {dt:.0f} s")
+        return dt
+
+
+def _stale(target: Path, *sources: Path) -> bool:
+    return not target.is_file() or any(s.stat().st_mtime > target.stat().st_mtime for s in sources)
+
+
+def _task(run: Runner, track, task, recipe: Path, out: Path, realdata: Path, jobs: int, datasets: Path,
+          deps=()) -> dict:
+    ds = datasets / (f"{recipe.stem}" if track == "zero_shot" else f"{recipe.stem}_calibrated")
+    if _stale(ds / "manifest.json", recipe, *deps):
+        run(f"{track}/{task} generate", "generate", recipe, "--out", ds, "--jobs", jobs, "--overwrite", "--quiet")
+    rdir = out / track / task
+    run(f"{track}/{task} train", "train", "--data", ds, "--model", "all", "--prewhiten", "--out", rdir, "--quiet")
+    run(f"{track}/{task} evaluate", "sim2real-eval", "--run", rdir, "--realdata", realdata, "--data", ds,
+        "--out", rdir / "real_eval", "--quiet")
+    return {"recipe": str(recipe), "dataset": str(ds), "run": str(rdir),
+            "metrics_file": str(rdir / "real_eval" / METRICS_FILE)}
+
+
+def run_tracks(realdata, out="runs/sim2real", tasks=DEFAULT_TASKS, jobs: int = 2, datasets="datasets",
+               fg=None, tracks=TRACKS) -> dict:
+    realdata, out, datasets = Path(realdata), Path(out), Path(datasets)
+    fg = fg or [sys.executable, "-m", "faultgen.cli"]
+    run = Runner(list(fg))
+    t0 = time.perf_counter()
+    out.mkdir(parents=True, exist_ok=True)
+    done, skipped = {}, []
+    for track in tracks:
+        deps = ()
+        if track == "calibrated":
+            src = realdata / CWRU_HEALTHY
+            if not src.is_file():
+                skipped.append(f"calibrated: {src} (healthy CWRU 97) not found")
+                continue
+            pq = out / "97.parquet"
+            if _stale(pq, src):
+                run("calibrated import 97", "import", "cwru", src, "--out", pq)
+            if _stale(out / RIG, pq):
+                run("calibrated calibrate 97", "calibrate", pq, *CALIBRATE_ARGS, "--out", out / RIG)
+            deps = (out / RIG,)
+        for task, recipe in tasks:
+            recipe = Path(recipe)
+            if not recipe.is_file():
+                skipped.append(f"{track}/{task}: recipe {recipe} does not exist yet")
+                print(f"[sim2real] {track}/{task} skipped: {recipe} does not exist", flush=True)
+                continue
+            if track == "calibrated":
+                derived = out / f"{recipe.stem}_calibrated.toml"
+                if _stale(derived, recipe, out / RIG):
+                    derived_recipe(recipe, out / RIG, derived)
+                recipe = derived
+            done.setdefault(track, {})[task] = _task(run, track, task, recipe, out, realdata, jobs, datasets, deps)
+    summary = {"realdata": str(realdata), "tasks": [list(t) for t in tasks], "skipped": skipped,
+               "steps": run.steps, "wall_s": round(time.perf_counter() - t0, 1), "tracks": {}}
+    for track, tk in done.items():
+        for task, info in tk.items():
+            m = json.loads(Path(info["metrics_file"]).read_text())
+            summary["tracks"].setdefault(track, {})[task] = {**info, "models": _compact(m)}
+    (out / METRICS).write_text(json.dumps(summary, indent=2))
+    (out / REPORT).write_text(format_tracks(summary))
+    print(f"[sim2real] wrote {out / REPORT} and {out / METRICS} ({summary['wall_s']:.0f} s)", flush=True)
+    return summary
+
+
+def _compact(metrics: dict) -> dict:
+    out = {}
+    for name, m in metrics["models"].items():
+        mc = m.get("multiclass") or {}
+        out[name] = {"kind": m.get("kind"), "classes": mc.get("classes"), "threshold": m.get("threshold"),
+                     "groups": {g: {k: r[k] for k in ("n", "n_per_class", "balanced_accuracy", "macro_f1")}
+                                for g, r in (mc.get("groups") or {}).items()},
+                     "window": mc.get("window"), "confusion_matrix": mc.get("confusion_matrix"),
+                     "not_scored": m.get("not_scored")}
+    return out
+
+
+def format_tracks(summary: dict) -> str:
+    L = ["# Sim-to-real: zero-shot and healthy-calibrated tracks", "",
+         f"Real recordings: `{summary['realdata']}`. Per recording, in each model's classes (a recording "
+         "is scored iff its fault is one of them); cells: balanced accuracy [bootstrap 95 % interval over "
+         "recordings, stratified by true class, B = 2000]; n = scored recordings of the group. `envelope` = "
+         "classical diagnoser with thresholds fitted on the synthetic training split; `expert` = the same "
+         "diagnoser untrained (healthy vs outer, fixed physics threshold). No real fault recording is used "
+         "for training, selection, thresholds or early stopping; the calibrated track uses the healthy "
+         "CWRU 97 only.", ""]
+    for track in TRACKS:
+        for task, t in (summary["tracks"].get(track) or {}).items():
+            names = list(t["models"])
+            L += [f"## {TRACK_TITLES[track]} — {task}", "",
+                  f"Recipe `{t['recipe']}`, run `{t['run']}`, details `{t['run']}/real_eval/real_report.md`.", "",
+                  "| group | n | " + " | ".join(names) + " |", "|---|---|" + "---|" * len(names)]
+            groups = list(dict.fromkeys(g for n in names for g in t["models"][n]["groups"]))
+            for g in groups:
+                cells, ns = [], set()
+                for n in names:
+                    r = t["models"][n]["groups"].get(g)
+                    cells.append("–" if r is None else ci(r["balanced_accuracy"]))
+                    if r is not None:
+                        ns.add(r["n"])
+                L.append(f"| {g} | {'/'.join(str(x) for x in sorted(ns))} | " + " | ".join(cells) + " |")
+            L.append("| macro-F1 overall | | " + " | ".join(
+                ci((t["models"][n]["groups"].get("overall") or {}).get("macro_f1")) for n in names) + " |")
+            L.append("| per window (overall) | | " + " | ".join(
+                "–" if not t["models"][n]["window"] or t["models"][n]["window"]["balanced_accuracy"] is None
+                else f"{t['models'][n]['window']['balanced_accuracy']:.2f}" for n in names) + " |")
+            L.append("| classes | | " + " | ".join("/".join(t["models"][n]["classes"] or []) for n in names) + " |")
+            L.append("")
+            ns = sorted({r for n in names for r in (t["models"][n]["not_scored"] or [])})
+            if ns:
+                L += [f"Not scored by at least one model (fault outside its classes): {', '.join(ns)}.", ""]
+    if summary["skipped"]:
+        L += ["## Skipped", ""] + [f"* {s}" for s in summary["skipped"]] + [""]
+    L += ["## Wall time", "", "| step | wall [s] |", "|---|---|"]
+    L += [f"| {s['step']} | {s['wall_s']:.0f} |" for s in summary["steps"]]
+    L += [f"| **total** | **{summary['wall_s']:.0f}** |", ""]
+    return "\n".join(L)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m models.sim2real.tracks", description=__doc__.split("\n\n")[0])
+    p.add_argument("--realdata", required=True)
+    p.add_argument("--out", default="runs/sim2real")
+    p.add_argument("--datasets", default="datasets", help="folder of the generated datasets")
+    p.add_argument("--jobs", type=int, default=2)
+    p.add_argument("--task", action="append", metavar="NAME=RECIPE",
+                   help="task and recipe (repeatable; default binary=datasets/sim2real.toml, "
+                        "4class=datasets/multiclass.toml)")
+    p.add_argument("--track", action="append", choices=TRACKS, help="only these tracks (default both)")
+    p.add_argument("--faultgen", default=None, help="faultgen command (default: this Python -m faultgen.cli)")
+    a = p.parse_args(argv)
+    real = Path(a.realdata)
+    if not real.is_dir():
+        print(f"sim2real skipped: {real} does not exist (set REALDATA to the real recordings)")
+        return 0
+    tasks = tuple(tuple(t.split("=", 1)) for t in a.task) if a.task else DEFAULT_TASKS
+    run_tracks(real, a.out, tasks, a.jobs, a.datasets, shlex.split(a.faultgen) if a.faultgen else None,
+               tuple(a.track) if a.track else TRACKS)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
