@@ -40,13 +40,39 @@ class _ScenarioMethods:
             raise ParameterError("sensor_frequency", self.sensor_frequency,
                                  "needs a housing (housing_mass > 0): the sensor sits on the housing")
         b = self.test_bearing()  # validates geometry overrides
-        if self.fault != "healthy":
+        kinds = self.fault_kinds
+        if "outer" in kinds:
             spacing = b.ball_spacing_angle * b.outer_race_diameter / 2
             if self.defect_width >= spacing:
                 raise ParameterError(
                     "defect_width", self.defect_width,
                     f"must be smaller than the ball spacing on the outer race, {spacing * 1e3:.3f} mm "
                     f"(one ball at a time in the spall)")
+        if "inner" in kinds:
+            spacing = b.ball_spacing_angle * b.inner_race_diameter / 2
+            w_max = min(spacing, b.ball_diameter)
+            if self.inner_defect_width >= w_max:
+                raise ParameterError(
+                    "inner_defect_width", self.inner_defect_width,
+                    f"must be smaller than the ball spacing on the inner race ({spacing * 1e3:.3f} mm) and the "
+                    f"ball diameter ({b.ball_diameter * 1e3:.3f} mm): < {w_max * 1e3:.3f} mm")
+        if "ball" in kinds:
+            r = b.ball_diameter / 2
+            # spot narrower than the ball radius: it never faces both races at once (span W / r < pi)
+            if self.ball_defect_width > r:
+                raise ParameterError("ball_defect_width", self.ball_defect_width,
+                                     f"must be <= the ball radius, {r * 1e3:.3f} mm")
+            if self.ball_defect_depth >= r:
+                raise ParameterError("ball_defect_depth", self.ball_defect_depth,
+                                     f"must be < the ball radius, {r * 1e3:.3f} mm")
+            if self.defect_ball >= b.n_balls:
+                raise ParameterError("defect_ball", self.defect_ball,
+                                     f"must be a ball index 0 .. {b.n_balls - 1} ({b.name} has {b.n_balls} balls)")
+
+    @property
+    def fault_kinds(self) -> tuple:
+        """The fault kinds of ``fault`` (empty for 'healthy'), e.g. ('inner', 'outer')."""
+        return () if self.fault == "healthy" else tuple(self.fault.split("+"))
 
     def test_bearing(self) -> Bearing:
         base = get_bearing(self.bearing)
