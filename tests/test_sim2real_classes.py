@@ -136,6 +136,20 @@ def test_derived_recipe_adds_the_calibration_key(tmp_path):
         derived_recipe(out, rig, tmp_path / "runs" / "again.toml")
 
 
+def test_mixed_rate_recipe_rows_are_accepted_by_the_reader(tmp_path):
+    """datasets/sim2real.toml draws fs per recording; the manifest's fs is the model rate."""
+    from faultgen.errors import FaultgenError
+    from faultgen.io.dataset import Dataset, check_rows_against_manifest
+
+    fixed = Dataset(tmp_path, {"fs": 12000.0, "recipe": {"parameters": {"fs": 12000.0}}}, {}, verified=False)
+    with pytest.raises(FaultgenError, match="authoritative"):
+        check_rows_against_manifest(fixed, "x.parquet", [48000.0])
+    drawn = Dataset(tmp_path, {"fs": 12000.0, "recipe": {"parameters": {"fs": {"dist": "choice",
+                                                                          "values": [12000.0, 48000.0]}}}},
+                    {}, verified=False)
+    check_rows_against_manifest(drawn, "x.parquet", [48000.0, 12000.0])
+
+
 # -- end to end: fake real folder, tiny binary and 4-class models -----------------------------------------
 def _write_cwru(path, number, x_g, rpm):
     d = {f"X{number:03d}_{ch}_time": (x_g if ch == "DE" else 0.5 * x_g)[:, None] for ch in ("DE", "FE", "BA")}

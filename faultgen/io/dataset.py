@@ -198,12 +198,20 @@ def check_rows_against_manifest(ds: Dataset, path, fs_values, schema_versions=()
     for v in schema_versions:
         if v is not None and v == v and int(v) not in KNOWN_SCHEMA_VERSIONS:
             raise FaultgenError(f"{path}: rows have schema_version {int(v)}, unknown to this faultgen")
-    if mfs is None:
+    if mfs is None or _fs_drawn_per_recording(ds.manifest):
         return
     bad = [float(f) for f in fs_values if f is not None and f == f and not math.isclose(float(f), mfs, rel_tol=1e-9)]
     if bad:
         raise FaultgenError(f"{path}: rows have fs = {bad[0]:g} Hz but manifest.json says fs = {mfs:g} Hz; "
                             "the rows' own metadata is authoritative — fix or regenerate the manifest")
+
+
+def _fs_drawn_per_recording(manifest: dict) -> bool:
+    """True when the manifest's recipe draws ``fs`` per recording (``[parameters] fs = {dist = …}``, as
+    in datasets/sim2real.toml): the manifest's ``fs`` is then the dataset's model rate (rows are
+    resampled to it), not every row's rate."""
+    params = (manifest.get("recipe") or {}).get("parameters") if isinstance(manifest.get("recipe"), dict) else None
+    return isinstance(params, dict) and isinstance(params.get("fs"), dict)
 
 
 def env_verify_default() -> bool:
