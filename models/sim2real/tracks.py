@@ -85,7 +85,7 @@ def _stale(target: Path, *sources: Path) -> bool:
 
 def _task(run: Runner, track, task, recipe: Path, out: Path, realdata: Path, jobs: int, datasets: Path,
           deps=()) -> dict:
-    ds = datasets / (f"{recipe.stem}" if track == "zero_shot" else f"{recipe.stem}_calibrated")
+    ds = datasets / recipe.stem  # the derived recipe of the calibrated track is <stem>_calibrated.toml
     if _stale(ds / "manifest.json", recipe, *deps):
         run(f"{track}/{task} generate", "generate", recipe, "--out", ds, "--jobs", jobs, "--overwrite", "--quiet")
     rdir = out / track / task
