@@ -7,7 +7,12 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def realdata_dir() -> Path:
-    return Path(os.environ.get("REALDATA", REPO.parent / "shared" / "realdata"))
+    """The real-data folder: $REALDATA (relative paths from the repository root) or ../shared/realdata."""
+    env = os.environ.get("REALDATA")
+    if env:
+        p = Path(env)
+        return p if p.is_absolute() else (REPO / p).resolve()
+    return REPO.parent / "shared" / "realdata"
 
 
 @pytest.fixture

@@ -1,5 +1,4 @@
 """faultgen calibrate: fit the measurement chain + rig background to ONE healthy recording."""
-import os
 import tomllib
 from pathlib import Path
 
@@ -15,18 +14,10 @@ from faultgen.physics.scenario import Scenario
 from faultgen.physics.simulate import simulate
 from faultgen.realdata.calibrate import calibrate, kurtosis
 
-REPO = Path(__file__).resolve().parents[1]
+from conftest import realdata_dir  # tests/ is on sys.path (pytest rootdir conftest)
 
 
-def _realdata_dir() -> Path:
-    env = os.environ.get("REALDATA")
-    if env:
-        p = Path(env)
-        return p if p.is_absolute() else (REPO / p).resolve()
-    return REPO.parent / "shared" / "realdata"
-
-
-REAL = _realdata_dir()
+REAL = realdata_dir()
 CWRU97 = REAL / "cwru" / "normal_baseline" / "97.mat"
 
 #: Known chains, simulated healthy through the full model (bearing + housing + chain), then fitted.

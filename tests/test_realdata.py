@@ -4,7 +4,6 @@ The real recordings live outside the repository, in ``../shared/realdata`` next 
 (override with the environment variable REALDATA; a relative value is taken from the repo root).
 """
 import csv
-import os
 from pathlib import Path
 
 import numpy as np
@@ -19,18 +18,10 @@ from faultgen.analysis.features import time_features
 from faultgen.realdata.importers import (CWRU_FILES, G, IN, fault_label, import_cwru, import_mfpt, read_rows, write_rows)
 from faultgen.io.schema import CORE_COLUMNS, SCHEMA_VERSION
 
-REPO = Path(__file__).resolve().parents[1]
+from conftest import realdata_dir  # tests/ is on sys.path (pytest rootdir conftest)
 
 
-def _realdata_dir() -> Path:
-    env = os.environ.get("REALDATA")
-    if env:
-        p = Path(env)
-        return p if p.is_absolute() else (REPO / p).resolve()
-    return REPO.parent / "shared" / "realdata"
-
-
-REAL = _realdata_dir()
+REAL = realdata_dir()
 needs_real = pytest.mark.skipif(
     not (REAL / "cwru").is_dir(),
     reason=f"real recordings not found at {REAL} (set REALDATA to the shared/realdata folder)")

@@ -23,10 +23,7 @@ def test_binary_default_is_healthy_fraction():
 
 
 def test_weights_give_exact_counts_that_sum_to_n():
-    # all four kinds only where the physics has them; the class list must name known faults
-    classes = list(fault_names())[:min(4, len(fault_names()))]
-    if len(classes) < 2:
-        pytest.skip("fewer than two fault names")
+    classes = list(fault_names())[:4]  # healthy and the first three kinds
     r = _recipe(classes=classes, class_weights=[1.0] * len(classes))
     counts = r.class_counts()
     assert sum(counts) == 101 and max(counts) - min(counts) <= 1
