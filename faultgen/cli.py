@@ -11,6 +11,19 @@ import sys
 import time
 
 
+def int_at_least(lo: int):
+    """argparse type: an integer >= ``lo`` (one-line usage error otherwise)."""
+    def parse(text):
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer >= {lo}, got {text!r}") from None
+        if v < lo:
+            raise argparse.ArgumentTypeError(f"must be >= {lo}, got {v}")
+        return v
+    return parse
+
+
 def _floats(text):
     try:
         return tuple(float(x) for x in text.split(","))

@@ -54,31 +54,14 @@ def cmd_import(a):
     print(json.dumps({k: row[k] for k in ("recording_id", "fault", "label", "fs", "rpm", "bearing", "bpfo_hz")}))
 
 
-def _nonneg_int(text):
-    import argparse
+def _int_parsers():
+    from faultgen.cli import int_at_least
 
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {v}")
-    return v
-
-
-def _positive_int(text):
-    import argparse
-
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {v}")
-    return v
+    return int_at_least(0), int_at_least(1)
 
 
 def register(sub):
+    _nonneg_int, _positive_int = _int_parsers()
     s = sub.add_parser("generate", help="generate a dataset from a recipe (parallel, resumable)",
                        description="Simulate every recording of RECIPE into Parquet shards + manifest + card. "
                                    "Same recipe + seed => byte-identical shards whatever --jobs/--backend. "

@@ -7,6 +7,8 @@ import sys
 import textwrap
 
 
+from faultgen.cli import int_at_least
+
 from .artifacts import TRUST_NOTE
 
 TRUST = textwrap.fill(TRUST_NOTE, 90)
@@ -52,20 +54,8 @@ def cmd_predict(a):
         df.to_csv(sys.stdout, index=False)
 
 
-def _int_at_least(lo):
-    def parse(text):
-        try:
-            v = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-        if v < lo:
-            raise argparse.ArgumentTypeError(f"must be >= {lo}, got {v}")
-        return v
-    return parse
-
-
-_positive_int = _int_at_least(1)
-_nonneg_int = _int_at_least(0)
+_positive_int = int_at_least(1)
+_nonneg_int = int_at_least(0)
 
 
 def register(sub):
