@@ -245,6 +245,13 @@ PARAMETERS: dict[str, Parameter] = {p.name: p for p in [
       suffix="deg", to_si=DEG, low=0.0, high=0.2 / DEG, low_open=True),
     P("cage_irregularity_phase", "defect", "float", 0.0, "phase of the cage irregularity", unit="deg",
       suffix="deg", to_si=DEG, low=0.0, high=360.0),
+    # -- a fault elsewhere on the machine (faultgen.physics.sensors.periodic_impacts) -----------------
+    P("background_periodic_share", "measurement", "float", 0.0,
+      "share of the background power in a periodic impact train of another component (a fault "
+      "elsewhere; the monitored bearing stays healthy)", low=0.0, high=1.0),
+    P("background_periodic_order", "measurement", "float", 0.0,
+      "rate of that impact train in shaft orders (0 = random, at least 5 % away from the monitored "
+      "bearing's characteristic lines)", low=0.0, high=100.0),
 ]}
 del P
 

@@ -62,8 +62,10 @@ def _resolve_models(model) -> list[str]:
 def resolve_spec(data_dir, channel=None, window=None, hop=None, fs=None, train_batch=None) -> WindowSpec:
     """Window spec of a training run: explicit arguments, else the manifest (``window``, ``hop``,
     ``fs``, channel preference of :func:`models.data.default_channel`), else defaults
-    (window 2048, hop = window // 2).  ``fs``: the rows' own rate (most common rate of the
-    training rows) wins; the manifest's is used only when the rows carry none (a manifest that
+    (window 2048, hop = window // 2).  ``fs``: the rows' own rate when every training row has the
+    same one; for mixed-rate rows (a recipe that draws ``fs``) the manifest's ``fs`` (the recipe's
+    ``[dataset] fs``, the rate every window is resampled to), else the lowest row rate, so no window
+    is ever upsampled; the manifest's is also used when the rows carry none (a manifest that
     contradicts the rows is refused when they are read)."""
     manifest = load_manifest(data_dir)
     if channel is None:
@@ -77,9 +79,11 @@ def resolve_spec(data_dir, channel=None, window=None, hop=None, fs=None, train_b
     if hop is None:
         hop = manifest.get("hop", max(1, window // 2))
     if fs is None and train_batch is not None:
-        vals = train_batch.meta["fs"].dropna()
-        if len(vals):
-            fs = float(vals.mode().iloc[0])
+        vals = train_batch.meta["fs"].dropna().unique()
+        if len(vals) == 1:
+            fs = float(vals[0])
+        elif len(vals) > 1:  # mixed rates: the recipe's declared model rate, else the lowest (never upsample)
+            fs = manifest_fs(manifest) or float(min(vals))
     if fs is None:
         fs = manifest_fs(manifest)
     if fs is None:

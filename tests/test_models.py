@@ -311,3 +311,27 @@ def test_cli_predict_evaluate_and_errors(run, dataset, tmp_path, capsys):
         with pytest.raises(SystemExit):
             build_parser().parse_args([cmd, "--help"])
         assert "trust" in capsys.readouterr().out
+
+
+def test_model_rate_of_mixed_rate_rows_is_the_recipes_never_an_upsampling(tmp_path):
+    """resolve_spec: one row rate -> that rate; mixed rates -> the manifest's fs (the recipe's
+    resample target), else the lowest row rate; never the most common one (which could upsample
+    every lower-rate real recording)."""
+    import json
+    from types import SimpleNamespace
+
+    import pandas as pd
+
+    from models.train import resolve_spec
+    from tests import fabricated as fab
+
+    root = fab.build(tmp_path / "d", per_class=(("train", 1),))
+    batch = lambda *fs: SimpleNamespace(meta=pd.DataFrame({"fs": list(fs)}))  # noqa: E731
+    assert resolve_spec(root, "accel", train_batch=batch(25600.0, 25600.0)).fs == 25600.0
+    man = json.loads((root / "manifest.json").read_text())
+    man["fs"] = 12000.0
+    (root / "manifest.json").write_text(json.dumps(man))
+    assert resolve_spec(root, "accel", train_batch=batch(12000.0, 25600.0, 25600.0, 48000.0)).fs == 12000.0
+    del man["fs"]
+    (root / "manifest.json").write_text(json.dumps(man))
+    assert resolve_spec(root, "accel", train_batch=batch(48000.0, 25600.0, 25600.0)).fs == 25600.0

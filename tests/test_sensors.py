@@ -180,3 +180,52 @@ def test_background_parameters_reach_the_accel_channel():
                            background_low_cut=2000.0)).channels["accel"]
     _, p2 = ssig.welch(a2, fs=20000.0, nperseg=4000)
     assert p2[(f > 50) & (f < 1500)].sum() < 0.02 * p2.sum()
+
+
+def test_fault_elsewhere_rate_avoids_the_bearings_lines():
+    """elsewhere_order: log-uniform in ELSEWHERE_ORDERS, never within ELSEWHERE_GAP of h x o or o / h."""
+    rng = np.random.default_rng(1)
+    avoid = (1.0, 0.398, 2.357, 4.714, 3.585, 5.415)  # 6205: shaft, FTF, BSF, 2 BSF, BPFO, BPFI
+    lines = [h * o for o in avoid for h in (1, 2, 3)] + [o / h for o in avoid for h in (2, 3)]
+    r = np.array([sensors.elsewhere_order(rng, avoid) for _ in range(2000)])
+    lo, hi = sensors.ELSEWHERE_ORDERS
+    assert np.all((r >= lo) & (r <= hi))
+    gap = np.min(np.abs(r[:, None] - np.array(lines)[None, :]) / np.array(lines)[None, :], axis=1)
+    assert gap.min() > sensors.ELSEWHERE_GAP
+    # without lines to avoid the draw is log-uniform: half of the draws below the geometric midpoint
+    free = np.array([sensors.elsewhere_order(rng) for _ in range(4000)])
+    assert abs(np.mean(free < math.sqrt(lo * hi)) - 0.5) < 0.03
+
+
+def test_fault_elsewhere_is_a_periodic_impact_train_at_its_rate():
+    """periodic_impacts: unit RMS, and its squared envelope has its strongest line at the rate."""
+    from faultgen.analysis.features import envelope_spectrum
+
+    fs, rate = 20000.0, 73.0
+    x = sensors.periodic_impacts(int(2 * fs), fs, rate, np.random.default_rng(4))
+    assert np.std(x) == pytest.approx(1.0, rel=1e-9)
+    f, ses = envelope_spectrum(x, fs)
+    band = (f > 20) & (f < 1.5 * rate)
+    assert f[band][np.argmax(ses[0, band])] == pytest.approx(rate, abs=1.0)
+
+
+def test_fault_elsewhere_reaches_accel_and_keeps_the_label():
+    """background_periodic_share > 0 adds impulsive power at a non-bearing rate; the recording stays
+    healthy, and share 0 leaves the channel bit-identical (its draws come last)."""
+    base = dict(bearing="6205-2RS", rpm=1797.0, housing_mass=2.0, background_rms=1.0, fs=12000.0,
+                duration=0.3, seed=5)
+    r0 = simulate(Scenario(**base))
+    r00 = simulate(Scenario(**base, background_periodic_share=0.0))
+    r1 = simulate(Scenario(**base, background_periodic_share=0.8, background_periodic_order=7.7))
+    assert np.array_equal(r0.channels["accel"], r00.channels["accel"])
+    k0 = sensors_kurtosis(r0.channels["accel"])
+    k1 = sensors_kurtosis(r1.channels["accel"])
+    assert k1 > k0 + 1.0
+    assert r1.meta["fault"] == "healthy" and r1.meta["background_periodic_order"] == 7.7
+    with pytest.raises(ParameterError, match="background_periodic_share"):
+        Scenario(**base, background_periodic_share=1.5)
+
+
+def sensors_kurtosis(x):
+    c = np.asarray(x) - np.mean(x)
+    return float(np.mean(c ** 4) / np.mean(c ** 2) ** 2)

@@ -248,14 +248,16 @@ def test_multiclass_real_evaluation_end_to_end(runs4, fake_real4, tmp_path):
     # the classical diagnoser (thresholds fitted on the fabricated train split) reads the impact timing
     for name in ("envelope", "logreg"):
         assert m["models"][name]["multiclass"]["groups"]["overall"]["balanced_accuracy"]["value"] >= 0.75, name
-    # the untrained expert is binary: inner and ball are not scored
+    # the untrained expert takes the run's fault families (fixed physics threshold for each): every
+    # recording is scored, and it reads the fabricated impact timing without any training
     ex = m["models"]["expert"]
-    assert ex["multiclass"]["classes"] == ["healthy", "outer"]
-    assert set(ex["multiclass"]["per_recording"]) == {"cwru-97-DE", "cwru-130-DE"}
-    assert set(ex["not_scored"]) == {"cwru-105-DE", "cwru-222-DE"}
+    assert ex["multiclass"]["classes"] == ["healthy", "outer", "inner", "ball"]
+    assert set(ex["multiclass"]["per_recording"]) == {"cwru-97-DE", "cwru-130-DE", "cwru-105-DE", "cwru-222-DE"}
+    assert ex["not_scored"] == []
+    assert ex["multiclass"]["groups"]["overall"]["balanced_accuracy"]["value"] >= 0.75
     report = (out / REPORT_FILE).read_text()
     assert "bootstrap 95 % intervals" in report and "fault_kind=inner" in report
-    assert "Not scored" in report and f"]({CONFUSION_PNG.format(model='envelope')})" in report
+    assert "Not scored" not in report and f"]({CONFUSION_PNG.format(model='envelope')})" in report  # every model scores all four
 
     # a binary model on the same folder: the scored set is the healthy-vs-outer one, as before
     m2 = evaluate_real(r2, fake_real4, out_dir=tmp_path / "eval2", expert=False)

@@ -65,7 +65,8 @@ def background_options(sc) -> dict:
     """The Scenario's ``background_*`` shape parameters as :func:`rig_background` keywords."""
     return dict(impact_share=sc.background_impact_share, impact_rate=sc.background_impact_rate,
                 harmonic_share=sc.background_harmonic_share, tone_share=sc.background_tone_share,
-                slope=sc.background_slope, low_cut=sc.background_low_cut, comb_share=sc.background_comb_share)
+                slope=sc.background_slope, low_cut=sc.background_low_cut, comb_share=sc.background_comb_share,
+                periodic_share=sc.background_periodic_share, periodic_order=sc.background_periodic_order)
 
 
 def background_shares(rng: np.random.Generator, impact_share: float, harmonic_share=None, tone_share=None):
@@ -97,7 +98,8 @@ def background_shares(rng: np.random.Generator, impact_share: float, harmonic_sh
 def rig_background(n: int, fs: float, rpm: float, rms: float, rng: np.random.Generator,
                    harmonics: int = 5, *, impact_share: float = DEFAULT_IMPACT_SHARE,
                    impact_rate: float = DEFAULT_IMPACT_RATE, harmonic_share=None, tone_share=None,
-                   slope: float = 1.0, low_cut: float = 0.0, comb_share: float = 0.0) -> np.ndarray:
+                   slope: float = 1.0, low_cut: float = 0.0, comb_share: float = 0.0,
+                   periodic_share: float = 0.0, periodic_order: float = 0.0, avoid_orders=()) -> np.ndarray:
     """Other rig components at the sensor, total RMS = ``rms`` [m/s^2], as four power shares
     (:func:`background_shares`):
 
@@ -110,7 +112,13 @@ def rig_background(n: int, fs: float, rpm: float, rms: float, rng: np.random.Gen
       that is *not* at a bearing frequency.  The default share keeps a healthy machine near
       Gaussian (:data:`DEFAULT_IMPACT_SHARE`);
     * optionally (``comb_share`` > 0, taken first, the four above share the rest) a comb of shaft
-      orders 6x and up (:func:`shaft_comb`), the line spectrum of a real machine's periodic forcing.
+      orders 6x and up (:func:`shaft_comb`), the line spectrum of a real machine's periodic forcing;
+    * optionally (``periodic_share`` > 0, taken before the comb) a **fault elsewhere**
+      (:func:`periodic_impacts`): a periodic impact train at ``periodic_order`` x the shaft rate
+      (0 = drawn by :func:`elsewhere_order`, away from ``avoid_orders``, the monitored bearing's own
+      lines), another bearing's or a gear's damage that passes through the structure to this
+      sensor.  The monitored bearing stays healthy: impulsiveness and envelope lines at a rate that is
+      not this bearing's are not its fault.
     """
     if rms <= 0:
         return np.zeros(n)
@@ -144,8 +152,54 @@ def rig_background(n: int, fs: float, rpm: float, rms: float, rng: np.random.Gen
     if comb_share > 0:  # drawn last: without a comb the random stream is the one of before
         shares = np.append((1.0 - min(comb_share, 1.0)) * shares, min(comb_share, 1.0))
         parts.append(shaft_comb(n, fs, fr, rng, slope=slope))
+    if periodic_share > 0:  # drawn after the comb, so recordings without it keep their stream
+        order = periodic_order if periodic_order > 0 else elsewhere_order(rng, avoid_orders)
+        shares = np.append((1.0 - min(periodic_share, 1.0)) * shares, min(periodic_share, 1.0))
+        parts.append(periodic_impacts(n, fs, order * fr, rng))
     x = sum(math.sqrt(w) * unit(c) for w, c in zip(shares, parts))
     return rms * unit(x)
+
+
+#: Range of the fault-elsewhere impact rate [shaft orders]: the characteristic orders of common
+#: rolling bearings (FTF ~0.4, BSF ~2-3, BPFO ~3-5, BPFI ~5-8 for 8-16 balls) and 2x of those.
+ELSEWHERE_ORDERS = (0.35, 12.0)
+#: Relative distance kept from every avoided order and its harmonics 1-3 (slip + the 2 % line search).
+ELSEWHERE_GAP = 0.05
+
+
+def elsewhere_order(rng: np.random.Generator, avoid_orders=(), gap: float = ELSEWHERE_GAP) -> float:
+    """A rate [shaft orders], log-uniform in :data:`ELSEWHERE_ORDERS`, at least ``gap`` (relative)
+    away from every ``h x o`` and ``o / h`` (h = 1..3) of ``avoid_orders``, so a fault elsewhere never
+    sits on a line of the monitored bearing (rejection sampling; after 1000 tries the last draw)."""
+    lo, hi = math.log(ELSEWHERE_ORDERS[0]), math.log(ELSEWHERE_ORDERS[1])
+    lines = [h * o for o in avoid_orders for h in (1, 2, 3)] + [o / h for o in avoid_orders for h in (2, 3)]
+    r = math.exp(rng.uniform(lo, hi))
+    for _ in range(1000):
+        if all(abs(r - l) > gap * l for l in lines if l > 0):
+            break
+        r = math.exp(rng.uniform(lo, hi))
+    return r
+
+
+def periodic_impacts(n: int, fs: float, rate: float, rng: np.random.Generator) -> np.ndarray:
+    """Unit-RMS train of impacts every 1/``rate`` s (random start, 1 % timing jitter like slip,
+    random amplitudes 1 +- 0.3, amplitude-modulated at a random depth 0-1 once per train period x
+    a random integer 2-10, as a rotating load zone would), each ringing one random structural
+    resonance at 5-20 % of fs with damping 2-10 %."""
+    x = np.zeros(n)
+    if rate <= 0:
+        return x
+    period = fs / rate
+    t = rng.uniform(0, period) + period * np.arange(int(n / period) + 2)
+    t = t + rng.normal(0.0, 0.01 * period, t.size)
+    t = t[(t >= 0) & (t < n)]
+    amp = 1.0 + 0.3 * rng.standard_normal(t.size)
+    depth, mod = rng.uniform(0.0, 1.0), int(rng.integers(2, 11))
+    amp = amp * (1.0 + depth * np.cos(2 * math.pi * np.arange(t.size) / mod + rng.uniform(0, 2 * math.pi)))
+    np.add.at(x, t.astype(int), amp)
+    x = sensor_resonance(x, fs, rng.uniform(0.05, 0.2) * fs, rng.uniform(0.02, 0.1))
+    sd = np.std(x)
+    return x / sd if sd > 0 else x
 
 
 #: Lowest shaft order of the comb (orders 1-5 are the ``harmonics`` component).

@@ -608,7 +608,10 @@ def simulate(sc: Scenario, recording_id: str | None = None):
         a = sc.accel_gain * (a - a.mean())
         rng_m = np.random.default_rng(np.random.SeedSequence([sc.seed, 0xACC]))
         # the other rig components shake the same structure: they pass the mounting resonance too
-        a = a + sensors.rig_background(a.size, fs_int, sc.rpm, sc.background_rms, rng_m, **sensors.background_options(sc))
+        ff = sc.test_bearing().frequency_factors()  # the monitored bearing's lines: a fault elsewhere avoids them
+        avoid = (1.0, ff["ftf"], ff["bsf"], 2 * ff["bsf"], ff["bpfo"], ff["bpfi"])
+        a = a + sensors.rig_background(a.size, fs_int, sc.rpm, sc.background_rms, rng_m, avoid_orders=avoid,
+                                       **sensors.background_options(sc))
         if sc.sensor_frequency > 0:
             a = sensors.sensor_resonance(a, fs_int, sc.sensor_frequency, sc.sensor_damping)
         if sc.accel_noise_rms > 0:

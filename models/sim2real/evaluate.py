@@ -9,9 +9,11 @@ groups of :func:`faultgen.realdata.folder.group_members`, and writes ``real_metr
 
 Expert baseline (no training)
 -----------------------------
-``expert``: :class:`models.diagnoser.ClassicalDiagnoser` (healthy vs outer) with the fixed
-:data:`faultgen.analysis.kurtogram.PHYSICS_THRESHOLD` (kurtogram band, squared envelope spectrum, BPFO
-harmonics over background > 5) on windows of ``expert_window_s`` = 1 s (the record length the
+``expert``: :class:`models.diagnoser.ClassicalDiagnoser` on healthy plus the fault families of the
+run's models (:func:`expert_classes`: healthy vs outer for a binary run, healthy / outer / inner / ball
+for a 4-class one) with the fixed :data:`faultgen.analysis.kurtogram.PHYSICS_THRESHOLD` for every
+family (kurtogram band, squared envelope spectrum, family score over background > 5: the noise
+level calibrated for the BPFO score, used unchanged for the BPFI/sideband and 2xBSF/FTF scores) on windows of ``expert_window_s`` = 1 s (the record length the
 threshold was calibrated for) at the common rate, hop half a window; per recording the mean window
 probability, as for the models.
 """
@@ -57,17 +59,30 @@ def saved_models(run_dir: Path, names) -> list[str]:
     return names
 
 
-def expert_model(fs: float, window_s: float = EXPERT_WINDOW_S, shortest: int | None = None) -> DiagnoserModel:
-    """The untrained expert baseline: the classical diagnoser (healthy vs outer) with the fixed
-    ``PHYSICS_THRESHOLD`` on windows of ``window_s`` (shortened to the shortest record,
-    ``shortest`` samples at ``fs``) at ``fs``."""
+def expert_classes(model_classes) -> list[str]:
+    """Classes of the expert for a run whose models have ``model_classes`` (lists): healthy plus
+    every fault family the diagnoser knows (:data:`models.diagnoser.FAMILIES`) that a model has;
+    healthy vs outer when none has any."""
+    from ..diagnoser import FAMILIES
+
+    have = {c for cl in model_classes for c in cl}
+    fams = [f for f in FAMILIES if f in have]
+    return [HEALTHY, *(fams or ["outer"])]
+
+
+def expert_model(fs: float, window_s: float = EXPERT_WINDOW_S, shortest: int | None = None,
+                 classes=(HEALTHY, "outer")) -> DiagnoserModel:
+    """The untrained expert baseline: the classical diagnoser on ``classes`` with the fixed
+    ``PHYSICS_THRESHOLD`` for every family, on windows of ``window_s`` (shortened to the shortest
+    record, ``shortest`` samples at ``fs``) at ``fs``."""
     from faultgen.analysis.kurtogram import PHYSICS_THRESHOLD
 
     window = max(128, int(round(window_s * fs)))
     if shortest is not None:
         window = max(128, min(window, int(shortest)))
     spec = WindowSpec("accel", float(fs), window, max(1, window // 2))
-    return DiagnoserModel(EXPERT, spec).fixed({"outer": PHYSICS_THRESHOLD})
+    fams = [c for c in classes if c != HEALTHY]
+    return DiagnoserModel(EXPERT, spec, classes=list(classes)).fixed({f: PHYSICS_THRESHOLD for f in fams})
 
 
 def _group_metrics(w_ids, w_y, w_p, rec: pd.DataFrame, members: dict) -> dict | None:
@@ -220,7 +235,8 @@ def evaluate_real(run_dir, realdata_dir, out_dir=None, models=None, dataset_dir=
         fs_e = min(float(r["fs"]) for r in hrows if r.get("dataset") == "cwru") \
             if any(r.get("dataset") == "cwru" for r in hrows) else min(float(r["fs"]) for r in hrows)
         shortest = min(int(np.ceil(np.asarray(r["accel"]).size * fs_e / float(r["fs"]))) - 1 for r in hrows)
-        em = expert_model(fs_e, expert_window_s, shortest)
+        em = expert_model(fs_e, expert_window_s, shortest,
+                          classes=expert_classes([load_model(run_dir / n).classes for n in names]))
         log(f"{EXPERT}: {em.spec.window} samples at {em.spec.fs:g} Hz, thresholds {em.est.thresholds_}")
         results[EXPERT], win_tables[EXPERT] = _evaluate_one(EXPERT, em, hrows, groups, cache)
 
@@ -247,7 +263,7 @@ def evaluate_real(run_dir, realdata_dir, out_dir=None, models=None, dataset_dir=
             "note": "rows of one source are resampled to one common rate first (common analog band), "
                     "then by models.windows to each model's rate; rate_audit lists both steps",
         },
-        "expert": {"method": "ClassicalDiagnoser(thresholds={'outer': PHYSICS_THRESHOLD})",
+        "expert": {"method": "ClassicalDiagnoser(thresholds={family: PHYSICS_THRESHOLD for every family})",
                    "window_s": expert_window_s} if expert else None,
         "groups": {k: v for k, v in groups.items()},
         "recordings": recordings,

@@ -29,7 +29,7 @@ def write_real_report(out_dir, metrics: dict, plots: dict) -> Path:
          f"`{metrics['realdata_dir']}`; every model reads the real `accel` channel (housing accelerometer, "
          "m/s²) whatever channel it was trained on. Threshold 0.5; per recording = mean window "
          "probability. `expert` = untrained kurtogram + envelope baseline "
-         f"(classical diagnoser, healthy vs outer, fixed `PHYSICS_THRESHOLD`, {_fmt((metrics.get('expert') or {}).get('window_s'), 1)} s windows).", "",
+         f"(classical diagnoser on the run's fault families, fixed `PHYSICS_THRESHOLD` for each, {_fmt((metrics.get('expert') or {}).get('window_s'), 1)} s windows).", "",
          "**Rates.** " + metrics["preprocessing"]["note"] + ": common rate per source "
          + ", ".join(f"{k} {v}" for k, v in metrics["preprocessing"]["fs_common_by_source"].items())
          + " Hz; model rates: " + ", ".join(sorted({f"{m['spec']['fs']:g} Hz" for m in metrics["models"].values()}))

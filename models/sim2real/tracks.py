@@ -4,7 +4,7 @@
 same ``faultgen`` commands a user would type (each step timed):
 
 * **zero-shot** — per task: ``faultgen generate RECIPE`` (faultgen data only), ``faultgen train
-  --model all --prewhiten``, ``faultgen sim2real-eval``;
+  --model all --prewhiten --min-visibility 0.05`` (:data:`MIN_VISIBILITY`), ``faultgen sim2real-eval``;
 * **calibrated** — ``faultgen import cwru 97.mat`` and ``faultgen calibrate`` on the healthy CWRU
   97 **only** (``--bearing 6205-2RS --rpm 1796 --fs 12000``), then per task a derived recipe
   (:func:`derived_recipe`: the base recipe plus ``[dataset] calibration = "rig_cwru97.toml"``),
@@ -43,6 +43,9 @@ RIG = "rig_cwru97.toml"
 CWRU_HEALTHY = "cwru/normal_baseline/97.mat"
 CALIBRATE_ARGS = ("--bearing", "6205-2RS", "--rpm", "1796", "--fs", "12000")
 REPORT = "report.md"
+#: ``faultgen train --min-visibility``: drop faulty training recordings whose spall loses < 5 % of the
+#: most loaded ball's load (statically invisible, docs/results.md#fault-visibility): their label is noise.
+MIN_VISIBILITY = 0.05
 METRICS = "sim2real_metrics.json"
 
 
@@ -89,7 +92,8 @@ def _task(run: Runner, track, task, recipe: Path, out: Path, realdata: Path, job
     if _stale(ds / "manifest.json", recipe, *deps):
         run(f"{track}/{task} generate", "generate", recipe, "--out", ds, "--jobs", jobs, "--overwrite", "--quiet")
     rdir = out / track / task
-    run(f"{track}/{task} train", "train", "--data", ds, "--model", "all", "--prewhiten", "--out", rdir, "--quiet")
+    run(f"{track}/{task} train", "train", "--data", ds, "--model", "all", "--prewhiten",
+        "--min-visibility", MIN_VISIBILITY, "--out", rdir, "--quiet")
     run(f"{track}/{task} evaluate", "sim2real-eval", "--run", rdir, "--realdata", realdata, "--data", ds,
         "--out", rdir / "real_eval", "--quiet")
     return {"recipe": str(recipe), "dataset": str(ds), "run": str(rdir),
@@ -159,7 +163,7 @@ def format_tracks(summary: dict) -> str:
          "is scored iff its fault is one of them); cells: balanced accuracy [bootstrap 95 % interval over "
          "recordings, stratified by true class, B = 2000]; n = scored recordings of the group. `envelope` = "
          "classical diagnoser with thresholds fitted on the synthetic training split; `expert` = the same "
-         "diagnoser untrained (healthy vs outer, fixed physics threshold). No real fault recording is used "
+         "diagnoser untrained (the run's fault families, fixed physics threshold for each). No real fault recording is used "
          "for training, selection, thresholds or early stopping; the calibrated track uses the healthy "
          "CWRU 97 only.", ""]
     for track in TRACKS:
