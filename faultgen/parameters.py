@@ -252,6 +252,9 @@ PARAMETERS: dict[str, Parameter] = {p.name: p for p in [
     P("background_periodic_order", "measurement", "float", 0.0,
       "rate of that impact train in shaft orders (0 = random, at least 5 % away from the monitored "
       "bearing's characteristic lines)", low=0.0, high=100.0),
+    P("background_comb_jitter", "measurement", "float", 0.0,
+      "relative width of each shaft-order comb line (0 = exact, phase-locked orders; > 0: lines of "
+      "independent sources that wander, f_k (1 +- jitter))", low=0.0, high=0.05),
 ]}
 del P
 

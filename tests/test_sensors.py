@@ -229,3 +229,32 @@ def test_fault_elsewhere_reaches_accel_and_keeps_the_label():
 def sensors_kurtosis(x):
     c = np.asarray(x) - np.mean(x)
     return float(np.mean(c ** 4) / np.mean(c ** 2) ** 2)
+
+
+def test_comb_jitter_keeps_the_line_power_and_smears_the_envelope_lines():
+    """shaft_comb(jitter): unit RMS either way, the same power near every order (the raw spectrum a
+    calibration fits), but the squared envelope loses its exact shaft-order lines."""
+    from faultgen.analysis.features import envelope_spectrum, peak_near
+
+    fs, fr, n = 12000.0, 30.0, 24000
+    exact = sensors.shaft_comb(n, fs, fr, np.random.default_rng(2))
+    again = sensors.shaft_comb(n, fs, fr, np.random.default_rng(2), jitter=0.0)
+    assert np.array_equal(exact, again)
+    ratios = {}
+    for jit in (0.0, 0.01):
+        x = sensors.shaft_comb(n, fs, fr, np.random.default_rng(3), jitter=jit)
+        assert np.std(x) == pytest.approx(1.0, rel=1e-9)
+        f, ses = envelope_spectrum(x, fs, band=(2000.0, 4000.0))
+        ref = (f > 10) & (f < 200)
+        ratios[jit] = float(peak_near(f, ses, fr)[0] / np.median(ses[0, ref]))
+        # raw spectrum: between orders 6 and 12 the power stays within +-1.5 % of the orders
+        # (well under half of the band): still a comb
+        X = np.abs(np.fft.rfft(x)) ** 2
+        fb = np.fft.rfftfreq(n, 1 / fs)
+        near = np.zeros_like(fb, bool)
+        for k in range(6, 13):
+            near |= np.abs(fb - k * fr) <= 0.015 * k * fr + 0.5
+        band = (fb >= 5.5 * fr) & (fb <= 12.5 * fr)
+        assert near[band].mean() < 0.4
+        assert X[near & band].sum() / X[band].sum() > 0.95
+    assert ratios[0.0] > 5 * ratios[0.01]

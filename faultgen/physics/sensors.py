@@ -66,7 +66,8 @@ def background_options(sc) -> dict:
     return dict(impact_share=sc.background_impact_share, impact_rate=sc.background_impact_rate,
                 harmonic_share=sc.background_harmonic_share, tone_share=sc.background_tone_share,
                 slope=sc.background_slope, low_cut=sc.background_low_cut, comb_share=sc.background_comb_share,
-                periodic_share=sc.background_periodic_share, periodic_order=sc.background_periodic_order)
+                periodic_share=sc.background_periodic_share, periodic_order=sc.background_periodic_order,
+                comb_jitter=sc.background_comb_jitter)
 
 
 def background_shares(rng: np.random.Generator, impact_share: float, harmonic_share=None, tone_share=None):
@@ -98,7 +99,7 @@ def background_shares(rng: np.random.Generator, impact_share: float, harmonic_sh
 def rig_background(n: int, fs: float, rpm: float, rms: float, rng: np.random.Generator,
                    harmonics: int = 5, *, impact_share: float = DEFAULT_IMPACT_SHARE,
                    impact_rate: float = DEFAULT_IMPACT_RATE, harmonic_share=None, tone_share=None,
-                   slope: float = 1.0, low_cut: float = 0.0, comb_share: float = 0.0,
+                   slope: float = 1.0, low_cut: float = 0.0, comb_share: float = 0.0, comb_jitter: float = 0.0,
                    periodic_share: float = 0.0, periodic_order: float = 0.0, avoid_orders=()) -> np.ndarray:
     """Other rig components at the sensor, total RMS = ``rms`` [m/s^2], as four power shares
     (:func:`background_shares`):
@@ -112,7 +113,8 @@ def rig_background(n: int, fs: float, rpm: float, rms: float, rng: np.random.Gen
       that is *not* at a bearing frequency.  The default share keeps a healthy machine near
       Gaussian (:data:`DEFAULT_IMPACT_SHARE`);
     * optionally (``comb_share`` > 0, taken first, the four above share the rest) a comb of shaft
-      orders 6x and up (:func:`shaft_comb`), the line spectrum of a real machine's periodic forcing;
+      orders 6x and up (:func:`shaft_comb`, lines ``comb_jitter`` wide), the line spectrum of a real
+      machine's periodic forcing;
     * optionally (``periodic_share`` > 0, taken before the comb) a **fault elsewhere**
       (:func:`periodic_impacts`): a periodic impact train at ``periodic_order`` x the shaft rate
       (0 = drawn by :func:`elsewhere_order`, away from ``avoid_orders``, the monitored bearing's own
@@ -151,7 +153,7 @@ def rig_background(n: int, fs: float, rpm: float, rms: float, rng: np.random.Gen
     parts = [h, noise, tones, impacts]
     if comb_share > 0:  # drawn last: without a comb the random stream is the one of before
         shares = np.append((1.0 - min(comb_share, 1.0)) * shares, min(comb_share, 1.0))
-        parts.append(shaft_comb(n, fs, fr, rng, slope=slope))
+        parts.append(shaft_comb(n, fs, fr, rng, slope=slope, jitter=comb_jitter))
     if periodic_share > 0:  # drawn after the comb, so recordings without it keep their stream
         order = periodic_order if periodic_order > 0 else elsewhere_order(rng, avoid_orders)
         shares = np.append((1.0 - min(periodic_share, 1.0)) * shares, min(periodic_share, 1.0))
@@ -206,12 +208,20 @@ def periodic_impacts(n: int, fs: float, rate: float, rng: np.random.Generator) -
 COMB_FIRST_ORDER = 6
 
 
-def shaft_comb(n: int, fs: float, fr: float, rng: np.random.Generator, slope: float = 1.0) -> np.ndarray:
+def shaft_comb(n: int, fs: float, fr: float, rng: np.random.Generator, slope: float = 1.0,
+               jitter: float = 0.0) -> np.ndarray:
     """Unit-RMS comb of shaft orders 6, 7, ... up to the Nyquist: the rig's periodic forcing at
     high shaft orders (motor slots and poles, couplings, fan blades), with Rayleigh amplitudes of
     mean-square ~ f^-slope (the same envelope as the broadband background: one forcing spectrum,
     periodic and random parts) and random phases.  Each line sits on the nearest FFT bin of the
-    n-sample record (at most fs / 2n off)."""
+    n-sample record (at most fs / 2n off).
+
+    ``jitter`` > 0: each line is instead a narrow-band random process of the same power, spread
+    uniformly over ``f_k (1 ± jitter)`` (at least its own bin) with independent complex Gaussian
+    bins: lines of different sources (electrical, fans, couplings) and the speed wander of a real
+    drive do not keep one phase relation over the record, so their products in the envelope do not
+    line up at exact shaft orders.  ``jitter = 0`` is the exactly periodic comb (same random stream
+    as without the argument)."""
     spec = np.zeros(n // 2 + 1, complex)
     k = np.arange(COMB_FIRST_ORDER, int(0.5 * fs / fr) + 1) if fr > 0 else np.arange(0)
     if k.size == 0:
@@ -220,7 +230,16 @@ def shaft_comb(n: int, fs: float, fr: float, rng: np.random.Generator, slope: fl
     amp = rng.rayleigh(1.0, k.size) * f ** (-0.5 * slope)
     phase = rng.uniform(0, 2 * np.pi, k.size)
     bins = np.clip(np.rint(f * n / fs).astype(int), 1, n // 2)
-    np.add.at(spec, bins, amp * np.exp(1j * phase))
+    if jitter > 0:  # drawn after the exact comb's draws
+        half = np.maximum(np.rint(jitter * f * n / fs).astype(int), 0)
+        width = 2 * half + 1
+        line = np.repeat(np.arange(k.size), width)
+        offs = np.arange(line.size) - np.repeat(np.cumsum(width) - width, width) - np.repeat(half, width)
+        b = np.clip(bins[line] + offs, 1, n // 2)
+        g = (rng.standard_normal(line.size) + 1j * rng.standard_normal(line.size)) / math.sqrt(2.0)
+        np.add.at(spec, b, amp[line] / np.sqrt(width[line]) * g)
+    else:
+        np.add.at(spec, bins, amp * np.exp(1j * phase))
     x = np.fft.irfft(spec, n)
     sd = np.std(x)
     return x / sd if sd > 0 else x
