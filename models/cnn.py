@@ -8,7 +8,9 @@ network sees shape, not scale — the simulator's SI units and a real sensor's n
   as a learned filter bank and downsampler, batch norm, ReLU, max-pool 2;
 * four blocks of 3-tap convolution, batch norm, ReLU, max-pool 2 (``width``·2, ·4, ·4, ·4 filters);
 * global average pooling over time and a linear head with one logit per class (softmax
-  cross-entropy, class-balanced).
+  cross-entropy, class-balanced) — or, **multi-label** (``y`` a 0/1 indicator matrix, the
+  scikit-learn multilabel convention), one logit per label (fault kind) with a sigmoid each
+  (``BCEWithLogitsLoss``, per-label ``pos_weight`` = negatives / positives for balance).
 
 After every epoch the batch-norm running statistics are recomputed exactly over the training
 windows (one forward pass), so evaluation-mode outputs — validation loss, early stopping, saved
@@ -40,6 +42,8 @@ from faultgen.errors import FaultgenError, ParameterError
 WEIGHTS_FILE = "model.pt"
 CONFIG_FILE = "config.json"
 FORMAT_VERSION = 2
+#: Multi-label probabilities are kept within [PROBA_EPS, 1 - PROBA_EPS].
+PROBA_EPS = 1e-9
 
 
 class PerWindowNorm(nn.Module):
@@ -126,7 +130,13 @@ class CNNClassifier(ClassifierMixin, BaseEstimator):
     validation-loss improvement before early stopping, ``width`` filters of the first layer,
     ``first_kernel``/``first_stride`` of the wide first convolution (must not exceed the window),
     ``dropout`` before the head, ``num_threads`` torch CPU threads (None: min(2, cpu count)),
-    ``progress`` tqdm bar over epochs, ``prewhiten`` spectral pre-whitening first.
+    ``progress`` tqdm bar over epochs, ``prewhiten`` spectral pre-whitening first, ``label_names``
+    names of the columns of a multi-label ``y`` (None: 0 .. n_labels-1).
+
+    Targets: a 1-D ``y`` of class labels is multi-class (softmax); a 2-D 0/1 indicator ``y``
+    [n, n_labels] is multi-label: ``predict_proba`` gives [n, n_labels] sigmoid probabilities,
+    ``predict`` the 0/1 indicator (label on when its probability > 0.5), ``score`` the subset
+    (exact-match) accuracy, ``classes_`` = ``label_names``; ``multilabel_`` tells which.
 
     After :meth:`fit`: ``classes_`` (sorted labels of ``y``, any hashable type), ``n_features_in_``,
     ``window_``, ``net_``, ``history_`` (one dict per epoch: train/val loss and accuracy, seconds),
@@ -136,7 +146,8 @@ class CNNClassifier(ClassifierMixin, BaseEstimator):
     def __init__(self, channels: int = 1, window: int | None = None, epochs: int = 30, batch_size: int = 64,
                  lr: float = 1e-3, weight_decay: float = 1e-4, seed: int = 0, patience: int = 5,
                  width: int = 16, first_kernel: int = 64, first_stride: int = 16, dropout: float = 0.2,
-                 num_threads: int | None = None, progress: bool = False, prewhiten: bool = False):
+                 num_threads: int | None = None, progress: bool = False, prewhiten: bool = False,
+                 label_names=None):
         self.channels = channels
         self.window = window
         self.epochs = epochs
@@ -152,9 +163,11 @@ class CNNClassifier(ClassifierMixin, BaseEstimator):
         self.num_threads = num_threads
         self.progress = progress
         self.prewhiten = prewhiten
+        self.label_names = label_names
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()
+        tags.classifier_tags.multi_label = True
         tags.classifier_tags.poor_score = True  # a CNN on a handful of random features is no benchmark
         tags.non_deterministic = False
         return tags
@@ -231,6 +244,19 @@ class CNNClassifier(ClassifierMixin, BaseEstimator):
         net.eval()
 
     @staticmethod
+    def _evaluate_multilabel(torch, net, X, Y, pos_weight):
+        net.eval()
+        lossf = torch.nn.BCEWithLogitsLoss(pos_weight=pos_weight, reduction="sum")
+        losses, exact = 0.0, 0
+        with torch.inference_mode():
+            for i in range(0, len(X), 512):
+                out = net(torch.from_numpy(X[i:i + 512]))
+                yb = torch.from_numpy(Y[i:i + 512])
+                losses += float(lossf(out, yb))
+                exact += int(((out > 0) == (yb > 0.5)).all(dim=1).sum())
+        return losses / max(Y.size, 1), exact / len(X)
+
+    @staticmethod
     def _evaluate(torch, net, X, y, weight):
         net.eval()
         losses, correct = 0.0, 0
@@ -246,7 +272,19 @@ class CNNClassifier(ClassifierMixin, BaseEstimator):
                 correct += int((out.argmax(1) == yb).sum())
         return losses / wsum, correct / len(X)
 
+    def _encode_multilabel(self, y, n, name):
+        Y = np.asarray(y)
+        if Y.ndim != 2 or Y.shape != (n, len(self.classes_)):
+            raise ParameterError(name, getattr(Y, "shape", None),
+                                 f"must be a 0/1 indicator with one row per window ({n}) and "
+                                 f"{len(self.classes_)} columns {self.classes_.tolist()}")
+        if not np.isin(Y, (0, 1)).all():
+            raise ParameterError(name, np.unique(Y)[:5].tolist(), "a multi-label indicator must hold only 0 and 1")
+        return np.ascontiguousarray(Y, dtype=np.float32)
+
     def _encode(self, y, n, name):
+        if getattr(self, "multilabel_", False):
+            return self._encode_multilabel(y, n, name)
         y = np.asarray(y)
         if y.ndim != 1 or y.size != n:
             raise ParameterError(name, getattr(y, "shape", None), f"must hold one label per window ({n})")
@@ -265,31 +303,55 @@ class CNNClassifier(ClassifierMixin, BaseEstimator):
         from sklearn.utils.validation import validate_data
         from tqdm.auto import tqdm
 
-        X, y = validate_data(self, X, y, dtype=np.float32, ensure_all_finite=True, y_numeric=False)
+        from sklearn.utils.multiclass import type_of_target
+
+        multilabel = type_of_target(y, input_name="y") == "multilabel-indicator"
+        X, y = validate_data(self, X, y, dtype=np.float32, ensure_all_finite=True, y_numeric=False,
+                             multi_output=multilabel)
         self._p_ = self._checked_params(X.shape[1])
         if X.shape[1] != self._p_["channels"] * self._p_["window"]:
             raise ParameterError("X", X.shape, f"must have {self._p_['channels']} x {self._p_['window']} "
                                  "samples per row (channels x window)")
         X = np.ascontiguousarray(X.reshape(len(X), self._p_["channels"], self._p_["window"]))
         check_classification_targets(y)
-        self.classes_ = np.unique(y)
-        if len(self.classes_) < 2:
-            raise ParameterError("y", self.classes_.tolist(),
-                                 f"training needs at least two classes, got {len(self.classes_)} class")
+        self.multilabel_ = bool(multilabel)
+        if multilabel:
+            names = np.arange(y.shape[1]) if self.label_names is None else np.asarray(list(self.label_names))
+            if names.ndim != 1 or len(names) != y.shape[1] or len(set(names.tolist())) != len(names):
+                raise ParameterError("label_names", self.label_names,
+                                     f"must name each of the {y.shape[1]} columns of y once")
+            self.classes_ = names
+        else:
+            if self.label_names is not None:
+                raise ParameterError("label_names", self.label_names, "applies to a multi-label (2-D indicator) y only")
+            self.classes_ = np.unique(y)
+            if len(self.classes_) < 2:
+                raise ParameterError("y", self.classes_.tolist(),
+                                     f"training needs at least two classes, got {len(self.classes_)} class")
         y = self._encode(y, len(X), "y")
         has_val = X_val is not None and y_val is not None and len(X_val) > 0
         if has_val:
             X_val = self._as_input(X_val, reset=False, name="X_val")
             y_val = self._encode(y_val, len(X_val), "y_val")
         K = len(self.classes_)
-        counts = np.bincount(y, minlength=K).astype(np.float64)
+        if multilabel:
+            pos = y.sum(axis=0).astype(np.float64)
+            neg = len(y) - pos
+            # balance each label; a label with no positives or no negatives keeps weight 1
+            pos_w = np.where((pos > 0) & (neg > 0), neg / np.maximum(pos, 1.0), 1.0)
+        else:
+            counts = np.bincount(y, minlength=K).astype(np.float64)
         p = self._p_
         t0 = time.perf_counter()
         with _torch_settings(p["num_threads"]) as torch:
             torch.manual_seed(p["seed"])
             net = self._new_net(K)
-            weight = torch.tensor(counts.sum() / (K * counts), dtype=torch.float32)
-            lossf = torch.nn.CrossEntropyLoss(weight=weight)
+            if multilabel:
+                weight = torch.tensor(pos_w, dtype=torch.float32)
+                lossf = torch.nn.BCEWithLogitsLoss(pos_weight=weight)
+            else:
+                weight = torch.tensor(counts.sum() / (K * counts), dtype=torch.float32)
+                lossf = torch.nn.CrossEntropyLoss(weight=weight)
             opt = torch.optim.Adam(net.parameters(), lr=p["lr"], weight_decay=p["weight_decay"])
             gen = torch.Generator().manual_seed(p["seed"])
             Xt, yt = torch.from_numpy(X), torch.from_numpy(y)
@@ -313,14 +375,19 @@ class CNNClassifier(ClassifierMixin, BaseEstimator):
                     loss = lossf(out, yb)
                     loss.backward()
                     opt.step()
-                    w = float(weight[yb].sum())
+                    if multilabel:  # mean over the batch's entries; accuracy = exact match
+                        w = float(yb.numel())
+                        correct += int(((out > 0) == (yb > 0.5)).all(dim=1).sum())
+                    else:
+                        w = float(weight[yb].sum())
+                        correct += int((out.argmax(1) == yb).sum())
                     tot += loss.item() * w
                     wsum += w
-                    correct += int((out.argmax(1) == yb).sum())
                 rec = {"epoch": epoch, "train_loss": tot / max(wsum, 1e-12), "train_acc": correct / len(X)}
                 self._recalibrate_bn(torch, net, X)
                 if has_val:
-                    vl, va = self._evaluate(torch, net, X_val, y_val, weight)
+                    ev = self._evaluate_multilabel if multilabel else self._evaluate
+                    vl, va = ev(torch, net, X_val, y_val, weight)
                     rec.update(val_loss=vl, val_acc=va)
                 rec["seconds"] = time.perf_counter() - te
                 history.append(rec)
@@ -344,7 +411,8 @@ class CNNClassifier(ClassifierMixin, BaseEstimator):
         return self
 
     def predict_proba(self, X, batch_size: int = 512) -> np.ndarray:
-        """[n, n_classes] probabilities, columns in ``classes_`` order."""
+        """[n, n_classes] probabilities, columns in ``classes_`` order (multi-label: one sigmoid
+        probability per label, not summing to 1, within [PROBA_EPS, 1 - PROBA_EPS])."""
         from sklearn.utils.validation import check_is_fitted
 
         check_is_fitted(self, "net_")
@@ -354,13 +422,19 @@ class CNNClassifier(ClassifierMixin, BaseEstimator):
             self.net_.eval()
             with torch.inference_mode():
                 for i in range(0, len(X), batch_size):
-                    out.append(torch.softmax(self.net_(torch.from_numpy(X[i:i + batch_size])), 1).numpy())
+                    z = self.net_(torch.from_numpy(X[i:i + batch_size])).double()  # float64: no 0/1 rounding
+                    out.append((torch.sigmoid(z) if self.multilabel_ else torch.softmax(z, 1)).numpy())
         if not out:
             return np.zeros((0, len(self.classes_)))
-        return np.concatenate(out).astype(np.float64)
+        P = np.concatenate(out).astype(np.float64)
+        # multi-label: strictly inside (0, 1) (a saturated sigmoid is not a certainty; log loss stays finite)
+        return np.clip(P, PROBA_EPS, 1.0 - PROBA_EPS) if self.multilabel_ else P
 
     def predict(self, X) -> np.ndarray:
+        """Class labels; multi-label: the [n, n_labels] 0/1 indicator (probability > 0.5)."""
         P = self.predict_proba(X)
+        if self.multilabel_:
+            return (P > 0.5).astype(np.int64)
         return self.classes_[P.argmax(axis=1)]
 
     # -- persistence -------------------------------------------------------------------------------
@@ -378,6 +452,7 @@ class CNNClassifier(ClassifierMixin, BaseEstimator):
         params["window"] = self.window_
         cfg.update({"kind": cfg.get("kind", "cnn"), "format_version": cfg.get("format_version", FORMAT_VERSION),
                     "params": params, "estimator_classes": self.classes_.tolist(),
+                    "estimator_target": "multilabel" if self.multilabel_ else "multiclass",
                     "history": self.history_, "best_epoch": self.best_epoch_,
                     "fit_seconds": self.fit_seconds_, "torch_version": torch.__version__})
         (d / CONFIG_FILE).write_text(json.dumps(cfg, indent=2))
@@ -403,8 +478,14 @@ class CNNClassifier(ClassifierMixin, BaseEstimator):
             model._p_ = model._checked_params()
         except ParameterError as e:
             raise FaultgenError(f"{d / CONFIG_FILE} has invalid parameters: {e}") from None
-        if classes.ndim != 1 or len(classes) < 2:
-            raise FaultgenError(f"{d / CONFIG_FILE}: estimator_classes {classes.tolist()!r} must list at least two classes")
+        target = cfg.get("estimator_target", "multiclass")
+        if target not in ("multiclass", "multilabel"):
+            raise FaultgenError(f"{d / CONFIG_FILE}: estimator_target {target!r} is unknown; allowed: "
+                                "'multiclass', 'multilabel'")
+        n_min = 1 if target == "multilabel" else 2
+        if classes.ndim != 1 or len(classes) < n_min:
+            raise FaultgenError(f"{d / CONFIG_FILE}: estimator_classes {classes.tolist()!r} must list at least "
+                                f"{n_min} {'labels' if n_min == 1 else 'classes'}")
         wpath = d / WEIGHTS_FILE
         if not wpath.is_file():
             raise FaultgenError(f"{wpath} not found: the CNN weights are missing")
@@ -423,6 +504,7 @@ class CNNClassifier(ClassifierMixin, BaseEstimator):
         net.eval()
         model.net_ = net
         model.classes_ = classes
+        model.multilabel_ = target == "multilabel"
         model.window_ = model._p_["window"]
         model.n_features_in_ = model._p_["channels"] * model._p_["window"]
         model.history_ = list(cfg.get("history") or [])
