@@ -9,7 +9,11 @@ model's windows are made of), plus
 * ``sklearn``: ``model.joblib`` — the fitted scikit-learn Pipeline (see :data:`TRUST_NOTE`);
 * ``diagnoser``: nothing else (the fitted thresholds are in ``config.json``).
 
+``mode`` is ``multiclass`` (absent in older folders: the same) or ``multilabel``
+(:mod:`models.classes`; then ``fault_kinds`` lists the labels); any other mode is refused.
+
 All wrappers give ``predict_proba(windows) -> [n_windows, n_classes]`` (columns in ``classes``
+order; multi-label: ``[n_windows, n_kinds]``, one probability per fault kind in ``fault_kinds``
 order) for a :class:`models.windows.Windows`; the estimators inside are scikit-learn compatible
 (:class:`models.cnn.CNNClassifier`, :class:`models.diagnoser.ClassicalDiagnoser`, the pipelines of
 :mod:`models.baselines`) and are trained on class names.
@@ -27,7 +31,7 @@ from faultgen.errors import FaultgenError
 from faultgen.io.parquet import read_json
 
 from . import baselines
-from .classes import DEFAULT_CLASSES, check_classes
+from .classes import DEFAULT_CLASSES, MODES, MULTICLASS, MULTILABEL, check_classes, fault_kinds, multi_hot
 from .windows import WindowSpec
 
 CONFIG_FILE = "config.json"
@@ -58,18 +62,41 @@ class TrainedModel(ABC):
 
     kind = None
 
-    def __init__(self, name: str, spec: WindowSpec, classes=DEFAULT_CLASSES):
+    def __init__(self, name: str, spec: WindowSpec, classes=DEFAULT_CLASSES, mode: str = MULTICLASS):
         self.name = name
         self.spec = spec
         self.classes = check_classes(classes)
+        if mode not in MODES:
+            raise FaultgenError(f"mode = {mode!r} is invalid: must be one of {list(MODES)}")
+        self.mode = mode
+        #: multi-label: the fault kinds (labels, the columns of predict_proba); multi-class: None
+        self.kinds = fault_kinds(self.classes) if mode == MULTILABEL else None
         self.info = {}  # training details for config.json / the report
         self.train_seconds = None
 
+    @property
+    def multilabel(self) -> bool:
+        return self.mode == MULTILABEL
+
+    @property
+    def outputs(self) -> tuple:
+        """Names of the predict_proba columns: the fault kinds (multi-label) or the classes."""
+        return self.kinds if self.multilabel else self.classes
+
     def base_config(self) -> dict:
         # the spec also flat (channel, fs, window, hop) for readers that only want those
-        return {"kind": self.kind, "name": self.name, "format_version": FORMAT_VERSION,
-                "classes": list(self.classes), "spec": self.spec.to_dict(), **self.spec.to_dict(),
-                "info": self.info, "train_seconds": self.train_seconds}
+        cfg = {"kind": self.kind, "name": self.name, "format_version": FORMAT_VERSION, "mode": self.mode,
+               "classes": list(self.classes), "spec": self.spec.to_dict(), **self.spec.to_dict(),
+               "info": self.info, "train_seconds": self.train_seconds}
+        if self.multilabel:
+            cfg["fault_kinds"] = list(self.kinds)
+        return cfg
+
+    def targets(self, windows, keep):
+        """Training targets of the windows ``keep``: class names, or the multi-hot [n, n_kinds]."""
+        if self.multilabel:
+            return multi_hot(windows.label[keep], self.classes, self.kinds)
+        return windows.class_names()[keep].astype(str)
 
     def _check_windows(self, windows):
         if windows.spec.window != self.spec.window or windows.spec.fs != self.spec.fs:
@@ -85,11 +112,12 @@ class TrainedModel(ABC):
             raise FaultgenError(f"the train split has no recordings of class(es) {missing} "
                                 f"(classes {list(self.classes)})")
         keep = train.label >= 0
-        return keep, train.class_names()[keep].astype(str)
+        return keep, self.targets(train, keep)
 
     @abstractmethod
     def predict_proba(self, windows) -> np.ndarray:
-        """[n_windows, n_classes] class probabilities (``classes`` order)."""
+        """[n_windows, n_classes] class probabilities (``classes`` order); multi-label
+        [n_windows, n_kinds] (``kinds`` order)."""
 
     @abstractmethod
     def fit(self, train, val=None, **kw):
@@ -106,10 +134,11 @@ class FeatureModel(TrainedModel):
 
     kind = "sklearn"
 
-    def __init__(self, name, spec, classes=DEFAULT_CLASSES, n_harmonics: int = baselines.N_HARMONICS):
+    def __init__(self, name, spec, classes=DEFAULT_CLASSES, n_harmonics: int = baselines.N_HARMONICS,
+                 mode: str = MULTICLASS):
         if name not in baselines.FEATURE_MODELS:
             raise FaultgenError(f"unknown feature model {name!r}; expected one of {baselines.FEATURE_MODELS}")
-        super().__init__(name, spec, classes)
+        super().__init__(name, spec, classes, mode)
         self.n_harmonics = int(n_harmonics)
         self.pipeline = None
         self.feature_names = None
@@ -123,7 +152,7 @@ class FeatureModel(TrainedModel):
         Xva = yva = None
         if val is not None and len(val) > 0:
             kv = val.label >= 0
-            Xva, yva = self.features(val)[0][kv], val.class_names()[kv].astype(str)
+            Xva, yva = self.features(val)[0][kv], self.targets(val, kv)
         t0 = time.perf_counter()
         self.pipeline, sel = baselines.select_and_fit(self.name, Xtr[keep], ytr, Xva, yva, seed, n_jobs)
         self.train_seconds = time.perf_counter() - t0
@@ -136,6 +165,8 @@ class FeatureModel(TrainedModel):
         X, names = self.features(windows)
         if names != self.feature_names:
             raise FaultgenError(f"feature names {names} differ from the model's {self.feature_names}")
+        if self.multilabel:
+            return baselines.kind_probabilities(self.pipeline, X)  # trained on kinds-order targets
         return reorder_columns(self.pipeline.predict_proba(X), self.pipeline.classes_, self.classes)
 
     def save(self, directory) -> Path:
@@ -158,7 +189,7 @@ class FeatureModel(TrainedModel):
         from sklearn.pipeline import Pipeline
 
         m = cls(cfg["name"], WindowSpec.from_dict(cfg["spec"]), cfg["classes"],
-                int(cfg.get("n_harmonics", baselines.N_HARMONICS)))
+                int(cfg.get("n_harmonics", baselines.N_HARMONICS)), mode=cfg["mode"])
         path = d / JOBLIB_FILE
         if not path.is_file():
             raise FaultgenError(f"{path} not found: the scikit-learn model file is missing")
@@ -172,7 +203,12 @@ class FeatureModel(TrainedModel):
         if not isinstance(names, list) or getattr(pipe, "n_features_in_", None) != len(names):
             raise FaultgenError(f"{path} expects {getattr(pipe, 'n_features_in_', '?')} features but "
                                 f"{CONFIG_FILE} lists {names!r}")
-        if sorted(str(c) for c in getattr(pipe, "classes_", [])) != sorted(m.classes):
+        if m.multilabel:
+            n_out = len(getattr(pipe.steps[-1][1], "estimators_", []))
+            if n_out != len(m.kinds):
+                raise FaultgenError(f"{path} has {n_out} per-kind classifiers, {CONFIG_FILE} lists the fault "
+                                    f"kinds {list(m.kinds)}")
+        elif sorted(str(c) for c in getattr(pipe, "classes_", [])) != sorted(m.classes):
             raise FaultgenError(f"{path} was trained on classes {list(getattr(pipe, 'classes_', []))}, "
                                 f"{CONFIG_FILE} lists {list(m.classes)}")
         m.pipeline, m.feature_names = pipe, names
@@ -188,10 +224,12 @@ class DiagnoserModel(TrainedModel):
     kind = "diagnoser"
     PARAMS = ("n_harmonics", "tol", "nlevel", "temperature")
 
-    def __init__(self, name, spec, classes=DEFAULT_CLASSES, **params):
+    def __init__(self, name, spec, classes=DEFAULT_CLASSES, mode: str = MULTICLASS, **params):
         from .diagnoser import ClassicalDiagnoser
 
-        super().__init__(name, spec, classes)
+        super().__init__(name, spec, classes, mode)
+        if self.multilabel:
+            params["label_names"] = list(self.kinds)
         self.est = ClassicalDiagnoser(fs=float(spec.fs), **params)
 
     @staticmethod
@@ -206,18 +244,19 @@ class DiagnoserModel(TrainedModel):
         self.est.fit(self.packed(train)[keep], y)
         self.train_seconds = time.perf_counter() - t0
         self.info = {"thresholds": dict(self.est.thresholds_),
-                     "fitted_on": "train split (per family: max balanced accuracy vs the other classes)"}
+                     "fitted_on": "train split (per family: max balanced accuracy of has-kind vs not)"
+                     if self.multilabel else "train split (per family: max balanced accuracy vs the other classes)"}
         return self
 
     def fixed(self, thresholds: dict) -> "DiagnoserModel":
         """Use fixed ``thresholds`` (no training), e.g. the physics threshold of the expert baseline."""
-        self.est.set_fixed(list(self.classes), thresholds)
+        self.est.set_fixed(list(self.outputs), thresholds, multilabel=self.multilabel)
         self.info = {"thresholds": dict(self.est.thresholds_), "fitted_on": "nothing (fixed thresholds)"}
         return self
 
     def predict_proba(self, windows) -> np.ndarray:
         self._check_windows(windows)
-        return reorder_columns(self.est.predict_proba(self.packed(windows)), self.est.classes_, self.classes)
+        return reorder_columns(self.est.predict_proba(self.packed(windows)), self.est.classes_, self.outputs)
 
     def save(self, directory) -> Path:
         d = Path(directory)
@@ -235,9 +274,9 @@ class DiagnoserModel(TrainedModel):
                                                 for v in thr.values()):
             raise FaultgenError(f"{d / CONFIG_FILE}: thresholds {thr!r} must map families to positive numbers")
         params = {k: v for k, v in (cfg.get("params") or {}).items() if k in cls.PARAMS}
-        m = cls(cfg["name"], WindowSpec.from_dict(cfg["spec"]), cfg["classes"], **params)
+        m = cls(cfg["name"], WindowSpec.from_dict(cfg["spec"]), cfg["classes"], cfg["mode"], **params)
         try:
-            m.est.set_fixed(list(m.classes), thr)
+            m.est.set_fixed(list(m.outputs), thr, multilabel=m.multilabel)
         except ValueError as e:
             raise FaultgenError(f"{d / CONFIG_FILE}: {e}") from None
         m.info = cfg.get("info") or {}
@@ -251,11 +290,13 @@ class CNNModel(TrainedModel):
 
     kind = "cnn"
 
-    def __init__(self, name, spec, classes=DEFAULT_CLASSES, **params):
+    def __init__(self, name, spec, classes=DEFAULT_CLASSES, mode: str = MULTICLASS, **params):
         from .cnn import CNNClassifier
 
-        super().__init__(name, spec, classes)
+        super().__init__(name, spec, classes, mode)
         params = dict(params)
+        if self.multilabel:
+            params["label_names"] = list(self.kinds)
         params.setdefault("window", spec.window)
         if params["window"] != spec.window:
             raise FaultgenError(f"CNN window {params['window']} differs from the data window {spec.window}")
@@ -266,7 +307,7 @@ class CNNModel(TrainedModel):
         Xv = yv = None
         if val is not None and len(val) > 0 and np.any(val.label >= 0):
             kv = val.label >= 0
-            Xv, yv = val.X[kv], val.class_names()[kv].astype(str)
+            Xv, yv = val.X[kv], self.targets(val, kv)
         self.clf.fit(train.X[keep], y, Xv, yv)
         self.train_seconds = self.clf.fit_seconds_
         self.info = {"params": self.clf.get_params(), "best_epoch": self.clf.best_epoch_,
@@ -280,7 +321,7 @@ class CNNModel(TrainedModel):
 
     def predict_proba(self, windows) -> np.ndarray:
         self._check_windows(windows)
-        return reorder_columns(self.clf.predict_proba(windows.X), self.clf.classes_, self.classes)
+        return reorder_columns(self.clf.predict_proba(windows.X), self.clf.classes_, self.outputs)
 
     def save(self, directory) -> Path:
         return self.clf.save(directory, extra=self.base_config())
@@ -294,7 +335,11 @@ class CNNModel(TrainedModel):
         if clf.window_ != spec.window:
             raise FaultgenError(f"{d / CONFIG_FILE}: CNN window {clf.window_} differs from spec window {spec.window}")
         m = cls.__new__(cls)
-        TrainedModel.__init__(m, cfg["name"], spec, cfg["classes"])
+        TrainedModel.__init__(m, cfg["name"], spec, cfg["classes"], cfg["mode"])
+        if clf.multilabel_ != m.multilabel or [str(c) for c in clf.classes_.tolist()] != list(m.outputs):
+            raise FaultgenError(f"{d / CONFIG_FILE}: the network's outputs {clf.classes_.tolist()} "
+                                f"({'multi-label' if clf.multilabel_ else 'multi-class'}) do not match mode "
+                                f"{m.mode!r} with {list(m.outputs)}")
         m.clf = clf
         m.info = cfg.get("info") or {}
         m.train_seconds = cfg.get("train_seconds")
@@ -306,14 +351,15 @@ KINDS = {"cnn": CNNModel, "sklearn": FeatureModel, "diagnoser": DiagnoserModel}
 PICKLED_KINDS = frozenset({"sklearn"})
 
 
-def new_model(name: str, spec: WindowSpec, classes=DEFAULT_CLASSES, **params) -> TrainedModel:
-    """Unfitted model ``name`` for ``classes`` (``cnn`` takes CNNClassifier parameters)."""
+def new_model(name: str, spec: WindowSpec, classes=DEFAULT_CLASSES, mode: str = MULTICLASS,
+              **params) -> TrainedModel:
+    """Unfitted model ``name`` for ``classes`` in ``mode`` (``cnn`` takes CNNClassifier parameters)."""
     if name == "cnn":
-        return CNNModel(name, spec, classes, **params)
+        return CNNModel(name, spec, classes, mode, **params)
     if name == "envelope":
-        return DiagnoserModel(name, spec, classes)
+        return DiagnoserModel(name, spec, classes, mode)
     if name in baselines.FEATURE_MODELS:
-        return FeatureModel(name, spec, classes)
+        return FeatureModel(name, spec, classes, mode=mode)
     raise FaultgenError(f"unknown model {name!r}; expected one of {MODEL_NAMES}")
 
 
@@ -335,6 +381,9 @@ def read_config(path) -> tuple[Path, dict]:
     if cfg["kind"] not in KINDS:
         raise FaultgenError(f"{cpath}: model kind {cfg['kind']!r} is unknown; this faultgen reads the kinds "
                             f"{sorted(KINDS)} (retrain the model with this version)")
+    mode = cfg.setdefault("mode", MULTICLASS)
+    if mode not in MODES:
+        raise FaultgenError(f"{cpath}: mode {mode!r} is unknown; this faultgen reads the modes {list(MODES)}")
     version = int(cfg.get("format_version", 0) or 0)
     if version != FORMAT_VERSION:
         raise FaultgenError(f"{cpath} has format version {cfg.get('format_version')}; this faultgen reads "

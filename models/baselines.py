@@ -9,7 +9,11 @@ harmonic ratios; needs each window's rpm and BPFO order) — plus, when the clas
 * ``forest``: median imputation -> RandomForestClassifier (class-balanced);
 * ``gboost``: HistGradientBoostingClassifier (handles NaN itself).
 
-All are multi-class (class-balanced).  :data:`PARAM_GRIDS` lists the few settings tried per
+All are multi-class (class-balanced).  **Multi-label** (``multilabel=True``; targets a 0/1
+indicator over the fault kinds) wraps the classifier step in a
+:class:`~sklearn.multioutput.MultiOutputClassifier`: one class-balanced binary classifier per kind,
+the same grid (``clf__estimator__…``), selected on the mean per-kind validation log loss
+(:func:`multilabel_neg_log_loss`); :func:`kind_probabilities` gives the [n, n_kinds] probabilities.  :data:`PARAM_GRIDS` lists the few settings tried per
 model; :func:`select_and_fit` runs :class:`~sklearn.model_selection.GridSearchCV` with a
 :class:`~sklearn.model_selection.PredefinedSplit` (fit on the train split, score on the validation
 split: validation log loss, the first setting on ties), then fits the chosen setting on the train
@@ -38,8 +42,46 @@ PARAM_GRIDS = {
 EXTRA_FAMILIES = {"inner": ("bpfi", 1.0), "ball": ("bsf", 2.0)}
 
 
-def make_pipeline(name: str, seed: int = 0, n_jobs: int | None = None):
-    """Unfitted scikit-learn :class:`~sklearn.pipeline.Pipeline` for ``name`` in :data:`FEATURE_MODELS`."""
+def make_pipeline(name: str, seed: int = 0, n_jobs: int | None = None, multilabel: bool = False):
+    """Unfitted scikit-learn :class:`~sklearn.pipeline.Pipeline` for ``name`` in :data:`FEATURE_MODELS`
+    (``multilabel``: the classifier step is a MultiOutputClassifier, one binary classifier per label)."""
+    pipe = _make_pipeline(name, seed, n_jobs)
+    if multilabel:
+        from sklearn.multioutput import MultiOutputClassifier
+
+        pipe.steps[-1] = ("clf", MultiOutputClassifier(pipe.steps[-1][1]))
+    return pipe
+
+
+def param_grid(name: str, multilabel: bool = False) -> dict:
+    """:data:`PARAM_GRIDS` entry of ``name``, with keys for the multi-label pipeline when asked."""
+    g = PARAM_GRIDS[name]
+    return {k.replace("clf__", "clf__estimator__", 1): v for k, v in g.items()} if multilabel else dict(g)
+
+
+def kind_probabilities(pipe, X) -> np.ndarray:
+    """[n, n_labels] probability of each label of a fitted multi-label pipeline (label on = 1)."""
+    P = pipe.predict_proba(X)
+    if isinstance(P, np.ndarray):
+        return np.asarray(P, dtype=float)
+    ests = pipe.steps[-1][1].estimators_
+    cols = []
+    for Pk, est in zip(P, ests):
+        cl = list(np.asarray(est.classes_).tolist())
+        cols.append(Pk[:, cl.index(1)] if 1 in cl else np.zeros(len(Pk)))
+    return np.column_stack(cols).astype(float)
+
+
+def multilabel_neg_log_loss(estimator, X, y) -> float:
+    """Scorer: minus the mean over labels of the binary log loss (GridSearchCV: greater is better)."""
+    from sklearn.metrics import log_loss
+
+    P = np.clip(kind_probabilities(estimator, X), 1e-15, 1 - 1e-15)
+    Y = np.asarray(y)
+    return -float(np.mean([log_loss(Y[:, j], P[:, j], labels=[0, 1]) for j in range(Y.shape[1])]))
+
+
+def _make_pipeline(name: str, seed: int = 0, n_jobs: int | None = None):
     from sklearn.ensemble import HistGradientBoostingClassifier, RandomForestClassifier
     from sklearn.impute import SimpleImputer
     from sklearn.linear_model import LogisticRegression
@@ -66,6 +108,15 @@ def make_pipeline(name: str, seed: int = 0, n_jobs: int | None = None):
     raise ParameterError("model", name, f"must be one of {FEATURE_MODELS}")
 
 
+def _covers(ytr, yva) -> bool:
+    """The validation targets hold every value the training targets do (per label when 2-D)."""
+    ytr, yva = np.asarray(ytr), np.asarray(yva)
+    if ytr.ndim == 2:
+        return yva.ndim == 2 and all(set(np.unique(yva[:, j])) == set(np.unique(ytr[:, j]))
+                                     for j in range(ytr.shape[1]))
+    return set(np.unique(yva)) == set(np.unique(ytr))
+
+
 def select_and_fit(name: str, Xtr, ytr, Xva=None, yva=None, seed: int = 0, n_jobs: int | None = None):
     """``(fitted pipeline, info)``: GridSearchCV over :data:`PARAM_GRIDS` with a PredefinedSplit
     (train rows fold -1, validation rows fold 0; scoring neg. log loss, refit=False), then the best
@@ -73,9 +124,10 @@ def select_and_fit(name: str, Xtr, ytr, Xva=None, yva=None, seed: int = 0, n_job
     from sklearn.base import clone
     from sklearn.model_selection import GridSearchCV, PredefinedSplit
 
-    base = make_pipeline(name, seed, n_jobs=n_jobs)
-    grid = PARAM_GRIDS[name]
-    has_val = Xva is not None and len(Xva) > 0 and set(np.unique(yva)) == set(np.unique(ytr))
+    multilabel = np.ndim(ytr) == 2
+    base = make_pipeline(name, seed, n_jobs=n_jobs, multilabel=multilabel)
+    grid = param_grid(name, multilabel)
+    has_val = Xva is not None and len(Xva) > 0 and _covers(ytr, yva)
     if not has_val:
         best = {k: v[0] for k, v in grid.items()}
         return clone(base).set_params(**best).fit(Xtr, ytr), {
@@ -84,22 +136,25 @@ def select_and_fit(name: str, Xtr, ytr, Xva=None, yva=None, seed: int = 0, n_job
     X = np.vstack([Xtr, Xva])
     y = np.concatenate([np.asarray(ytr), np.asarray(yva)])
     fold = np.r_[np.full(len(Xtr), -1), np.zeros(len(Xva), dtype=int)]
+    second = ("macro_f1", "f1_macro") if multilabel else ("balanced_accuracy", "balanced_accuracy")
+    scoring = {"log_loss": multilabel_neg_log_loss if multilabel else "neg_log_loss", second[0]: second[1]}
     gs = GridSearchCV(base, grid, cv=PredefinedSplit(fold), refit=False, n_jobs=1, error_score="raise",
-                      scoring={"log_loss": "neg_log_loss", "balanced_accuracy": "balanced_accuracy"})
+                      scoring=scoring)
     gs.fit(X, y)
     r = gs.cv_results_
     i = int(np.argmax(r["mean_test_log_loss"]))  # first on ties
     best = dict(r["params"][i])
     selection = [{"params": _short(p), "val_log_loss": float(-r["mean_test_log_loss"][j]),
-                  "val_balanced_accuracy": float(r["mean_test_balanced_accuracy"][j])}
+                  f"val_{second[0]}": float(r[f"mean_test_{second[0]}"][j])}
                  for j, p in enumerate(r["params"])]
     pipe = clone(base).set_params(**best).fit(Xtr, ytr)
-    return pipe, {"selected_params": _short(best), "selected_on": "validation log loss (GridSearchCV, PredefinedSplit)",
+    what = "mean per-kind validation log loss" if multilabel else "validation log loss"
+    return pipe, {"selected_params": _short(best), "selected_on": f"{what} (GridSearchCV, PredefinedSplit)",
                   "selection": selection}
 
 
 def _short(params: dict) -> dict:
-    return {k.split("__", 1)[1]: v for k, v in params.items()}
+    return {k.rsplit("__", 1)[1]: v for k, v in params.items()}
 
 
 def window_features(windows, n_harmonics: int = N_HARMONICS, families=()):

@@ -20,15 +20,21 @@ def cmd_train(a):
     from .train import train
 
     m = train(a.data, model=a.model, out_dir=a.out, seed=a.seed, epochs=a.epochs, batch_size=a.batch_size,
-              lr=a.lr, patience=a.patience, prewhiten=a.prewhiten, min_visibility=a.min_visibility, channel=a.channel, window=a.window, hop=a.hop,
-              progress=not a.quiet)
-    summary = {name: {"test_recording_accuracy": r["test"]["recording"]["accuracy"],
-                      "test_recording_balanced_accuracy": r["test"]["recording"]["balanced_accuracy"],
-                      "test_recording_macro_f1": r["test"]["recording"]["macro_f1"],
-                      "test_window_balanced_accuracy": r["test"]["window"]["balanced_accuracy"],
-                      "train_seconds": r["timing"]["train_seconds"]}
-               for name, r in m["models"].items()}
-    print(json.dumps({"out": a.out, "models": summary}, indent=2))
+              lr=a.lr, patience=a.patience, prewhiten=a.prewhiten, min_visibility=a.min_visibility,
+              channel=a.channel, window=a.window, hop=a.hop, progress=not a.quiet, multi_label=a.multi_label)
+    summary = {}
+    for name, r in m["models"].items():
+        rec = r["test"]["recording"]
+        summary[name] = {"test_recording_accuracy": rec["accuracy"],
+                         "test_recording_balanced_accuracy": rec["balanced_accuracy"],
+                         "test_recording_macro_f1": rec["macro_f1"],
+                         "test_window_balanced_accuracy": r["test"]["window"]["balanced_accuracy"],
+                         "train_seconds": r["timing"]["train_seconds"]}
+        if m["mode"] == "multilabel":
+            summary[name].update(test_recording_subset_accuracy=rec["subset_accuracy"],
+                                 test_recording_hamming_loss=rec["hamming_loss"],
+                                 test_recording_per_kind_f1=rec["per_kind_f1"])
+    print(json.dumps({"out": a.out, "mode": m["mode"], "models": summary}, indent=2))
 
 
 def cmd_evaluate(a):
@@ -65,7 +71,9 @@ def register(sub):
         "train", help="train classifiers on a generated dataset; writes models, metrics.json, report.md",
         formatter_class=fmt,
         description="Train on DIR/data/train-*.parquet, select/early-stop on validation, evaluate on test.\n"
-                    "Classes: the manifest's 'classes' (default healthy, outer).\n"
+                    "Classes: the manifest's 'classes' (default healthy, outer). When a class is combined\n"
+                    "(e.g. inner+outer) every model is multi-label: one sigmoid per fault kind, a kind\n"
+                    "present when its probability > 0.5 (--multi-label / --no-multi-label force it on / off).\n"
                     "Writes OUT/<model>/ (cnn: model.pt + config.json; logreg/forest/gboost: model.joblib +\n"
                     "config.json; envelope (classical diagnoser): config.json), OUT/metrics.json, OUT/report.md\n"
                     "and PNG plots.\n\n"
@@ -89,6 +97,9 @@ def register(sub):
     s.add_argument("--window", type=_positive_int, default=None,
                    help="window length in samples (default: manifest 'window', else 2048)")
     s.add_argument("--hop", type=_positive_int, default=None, help="window hop in samples (default window/2)")
+    s.add_argument("--multi-label", action=argparse.BooleanOptionalAction, default=None,
+                   help="train multi-label (one probability per fault kind, targets multi-hot; healthy = none) "
+                        "or not; default: multi-label exactly when a class of the dataset is combined (a+b)")
     s.add_argument("--quiet", action="store_true", help="no progress output on stderr")
     s.set_defaults(func=cmd_train)
 
@@ -108,7 +119,8 @@ def register(sub):
         "predict", help="per-recording class probabilities for the rows of a Parquet file (CSV)",
         formatter_class=fmt,
         description="Columns: recording_id, p_<class> for every class of the model (mean window\n"
-                    "probability), prediction (the most probable class). Rows at a higher sampling rate are\n"
+                    "probability), prediction (the most probable class). Multi-label models: p_<kind> per\n"
+                    "fault kind, prediction = the kinds above 0.5 joined with '+' (none: healthy). Rows at a higher sampling rate are\n"
                     "resampled to the model's; lower rates are refused unless --allow-resample. Every row\n"
                     "needs rpm and bpfo_hz (or bearing geometry); models with inner / ball classes also\n"
                     "bpfi_hz, bsf_hz, ftf_hz (or the geometry).\n\n"

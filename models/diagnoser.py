@@ -21,6 +21,12 @@ on raw windows.  For every window:
    with the largest ``r_c``.  Probabilities: softmax of the logits 0 (healthy) and ``ln(r_c) / T``
    (``temperature``); in the binary task ``p_outer = logistic(ln(score / threshold) / T)``.
 
+**Multi-label** (``y`` a 0/1 indicator over fault families, ``label_names`` naming its columns,
+e.g. ``["outer", "inner"]``): every family decides on its own — family ``c`` present when
+``r_c > 1``, probability ``logistic(ln(r_c) / T)``; its threshold maximises the balanced accuracy
+of "has ``c``" vs "has not" on the training windows.  A combined fault is then the set of families
+that stand out; healthy when none does.
+
 Only the thresholds are fitted (:meth:`ClassicalDiagnoser.fit`): per family, the threshold on the
 training scores that maximises the balanced accuracy of "this family vs every other training class"
 (geometric midpoint between neighbouring scores).  Fit it on synthetic training data only.
@@ -113,25 +119,29 @@ class ClassicalDiagnoser(ClassifierMixin, BaseEstimator):
     Parameters (stored as given, validated by :meth:`fit`): ``fs`` sampling rate of the windows
     [Hz] (required), ``n_harmonics`` harmonics per family, ``tol`` relative search half-width for
     slip, ``nlevel`` kurtogram depth (None: from the window length), ``temperature`` of the
-    probabilities, ``thresholds`` ``{family: threshold}`` to fix instead of fitting (None: fit all).
+    probabilities, ``thresholds`` ``{family: threshold}`` to fix instead of fitting (None: fit all),
+    ``label_names`` the family of each column of a multi-label ``y`` (required for one).
 
     After :meth:`fit`: ``classes_`` (sorted class names), ``families_`` (fault families in
     ``classes_`` order), ``thresholds_`` ``{family: threshold}``, ``n_features_in_``.
     """
 
     def __init__(self, fs: float | None = None, n_harmonics: int = 3, tol: float = 0.02,
-                 nlevel: int | None = None, temperature: float = 0.25, thresholds: dict | None = None):
+                 nlevel: int | None = None, temperature: float = 0.25, thresholds: dict | None = None,
+                 label_names=None):
         self.fs = fs
         self.n_harmonics = n_harmonics
         self.tol = tol
         self.nlevel = nlevel
         self.temperature = temperature
         self.thresholds = thresholds
+        self.label_names = label_names
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()
         tags.classifier_tags.poor_score = True
         tags.input_tags.string = False
+        tags.classifier_tags.multi_label = True
         return tags
 
     # -- validation -------------------------------------------------------------------------------
@@ -182,13 +192,19 @@ class ClassicalDiagnoser(ClassifierMixin, BaseEstimator):
         return np.where(np.isfinite(out), out, 0.0)
 
     # -- estimator API ------------------------------------------------------------------------------
-    def set_fixed(self, classes, thresholds: dict | None = None) -> "ClassicalDiagnoser":
+    def set_fixed(self, classes, thresholds: dict | None = None, multilabel: bool = False) -> "ClassicalDiagnoser":
         """Ready to predict ``classes`` with fixed thresholds (``thresholds``, else the parameter
         ``thresholds``) and no training data; every fault family of ``classes`` needs one.  Used for
-        the untrained expert baseline and to restore a saved model."""
+        the untrained expert baseline and to restore a saved model.  ``multilabel``: ``classes``
+        are the families (labels) of a multi-label diagnoser."""
         self._check_params()
         thr = self.thresholds if thresholds is None else thresholds
-        self.classes_, self.families_ = self._check_classes(np.asarray(classes))
+        self.multilabel_ = bool(multilabel)
+        if multilabel:
+            self.classes_ = self._check_families(classes)
+            self.families_ = self.classes_.tolist()
+        else:
+            self.classes_, self.families_ = self._check_classes(np.asarray(classes))
         missing = [f for f in self.families_ if f not in (thr or {})]
         if missing:
             raise ParameterError("thresholds", thr, f"needs a positive threshold for {missing}")
@@ -207,24 +223,49 @@ class ClassicalDiagnoser(ClassifierMixin, BaseEstimator):
                                  f"{list(FAMILIES)}; got {len(classes)} class(es)")
         return classes, [c for c in classes.tolist() if c != HEALTHY]
 
+    @staticmethod
+    def _check_families(names):
+        if names is None:
+            raise ParameterError("label_names", None, f"must name the family ({list(FAMILIES)}) of every column "
+                                 "of a multi-label y")
+        out = np.asarray(list(names), dtype=object)
+        if out.ndim != 1 or len(out) < 1 or len(set(out.tolist())) != len(out) or \
+                any(f not in FAMILIES for f in out.tolist()):
+            raise ParameterError("label_names", list(out.tolist()) if out.ndim == 1 else names,
+                                 f"must be distinct fault families of {list(FAMILIES)}")
+        return out
+
     def fit(self, X, y):
         """Validate, compute the family scores of the training windows, fit the free thresholds."""
-        from sklearn.utils.multiclass import check_classification_targets
+        from sklearn.utils.multiclass import check_classification_targets, type_of_target
 
         self._check_params()
         meta, sig = self._unpack(X, reset=True)
         y = np.asarray(y)
-        if y.ndim != 1 or len(y) != len(sig):
-            raise ParameterError("y", getattr(y, "shape", None), f"must hold one label per row ({len(sig)})")
-        check_classification_targets(y)
-        self.classes_, self.families_ = self._check_classes(y)
+        self.multilabel_ = y.ndim == 2 and type_of_target(y) == "multilabel-indicator"
+        if self.multilabel_:
+            self.classes_ = self._check_families(self.label_names)
+            self.families_ = self.classes_.tolist()
+            if y.shape != (len(sig), len(self.families_)):
+                raise ParameterError("y", y.shape, f"must be a 0/1 indicator [{len(sig)}, {len(self.families_)}] "
+                                     f"(one column per family of label_names)")
+            positive = {f: y[:, j] == 1 for j, f in enumerate(self.families_)}
+            if any(p.all() or not p.any() for p in positive.values()):
+                raise ParameterError("y", [int(p.sum()) for p in positive.values()],
+                                     "every label needs positive and negative training rows")
+        else:
+            if y.ndim != 1 or len(y) != len(sig):
+                raise ParameterError("y", getattr(y, "shape", None), f"must hold one label per row ({len(sig)})")
+            check_classification_targets(y)
+            self.classes_, self.families_ = self._check_classes(y)
+            positive = {f: y == f for f in self.families_}
         fixed = dict(self.thresholds or {})
         free = [f for f in self.families_ if f not in fixed]
         self.thresholds_ = {f: float(fixed[f]) for f in self.families_ if f in fixed}
         if free:
             S = self._scores(meta, sig, self.families_)
             for f in free:
-                self.thresholds_[f] = _threshold(S[:, self.families_.index(f)], y == f)
+                self.thresholds_[f] = _threshold(S[:, self.families_.index(f)], positive[f])
         return self
 
     def logits(self, X) -> np.ndarray:
@@ -236,16 +277,24 @@ class ClassicalDiagnoser(ClassifierMixin, BaseEstimator):
         S = self._scores(meta, sig, self.families_)
         thr = np.array([self.thresholds_[f] for f in self.families_])
         z = np.log(np.clip(S, 1e-300, None) / thr) / float(self.temperature)
+        if getattr(self, "multilabel_", False):
+            return z  # one logit per family (classes_ = families_)
         out = np.zeros((len(sig), len(self.classes_)))
         for j, f in enumerate(self.families_):
             out[:, self.classes_.tolist().index(f)] = z[:, j]
         return out
 
     def predict_proba(self, X) -> np.ndarray:
+        """[n, n_classes] class probabilities; multi-label: [n, n_families] logistic(ln(r_c) / T)."""
         z = np.clip(self.logits(X), -50, 50)
+        if getattr(self, "multilabel_", False):
+            return np.clip(1.0 / (1.0 + np.exp(-z)), 1e-9, 1 - 1e-9)
         e = np.exp(z - z.max(axis=1, keepdims=True))
         return e / e.sum(axis=1, keepdims=True)
 
     def predict(self, X) -> np.ndarray:
+        """Class names; multi-label: the [n, n_families] 0/1 indicator of r_c > 1."""
         z = self.logits(X)
+        if getattr(self, "multilabel_", False):
+            return (z > 0).astype(np.int64)
         return self.classes_[z.argmax(axis=1)]

@@ -9,6 +9,15 @@ class-list order), per-class recall / precision / F1, balanced accuracy (mean re
 classes present), macro-F1 and accuracy; in the 2-class case also the binary keys of
 :func:`classification_metrics` (outer = positive class: ROC AUC, outer recall, healthy
 specificity).  Undefined values (a class absent, ROC AUC with one class) are ``None`` in the JSON.
+
+**Multi-label** models give one probability per fault kind (``kinds``); a recording's kind
+probabilities are the mean of its windows', a kind is on when its probability > 0.5
+(:data:`models.classes.KIND_THRESHOLD`) and the on-kinds decode to a class name
+(:func:`models.classes.decode`).  :func:`multilabel_metrics` gives per-kind recall / precision / F1
+/ ROC AUC, their macro mean, subset (exact-match) accuracy and Hamming loss, and — over the decoded
+class names — the confusion matrix (rows = declared classes; columns = declared classes plus
+``other`` when the kinds can combine into a class the list does not declare), per-class recall,
+balanced accuracy and macro-F1, with the same keys as :func:`multiclass_metrics`.
 """
 from __future__ import annotations
 
@@ -122,31 +131,107 @@ def multiclass_metrics(y, P, classes) -> dict:
     return out
 
 
+OTHER = "other"
+
+
+def decoded_columns(classes, kinds) -> list[str]:
+    """Columns of the multi-label confusion matrix: ``classes`` plus :data:`OTHER` unless every
+    combination of ``kinds`` is a declared class."""
+    from .classes import class_kinds
+
+    declared = {class_kinds(c) for c in classes}
+    complete = len(declared) >= 2 ** len(kinds) and all(class_kinds(c) <= set(kinds) for c in classes)
+    return list(classes) + ([] if complete else [OTHER])
+
+
+def multilabel_metrics(y, P, classes, kinds) -> dict:
+    """Metrics of kind probabilities ``P`` [n, n_kinds] (``kinds`` order) against class indices
+    ``y`` into ``classes`` (see module doc).  Rows with ``y`` < 0 must be removed by the caller."""
+    from sklearn.metrics import roc_auc_score
+
+    from .classes import KIND_THRESHOLD, decode, multi_hot
+
+    classes, kinds = list(classes), list(kinds)
+    y = np.asarray(y).astype(int).ravel()
+    n, J = int(y.size), len(kinds)
+    P = np.asarray(P, dtype=float).reshape(n, J)
+    T = multi_hot(y, classes, kinds).astype(bool).reshape(n, J)
+    H = P > KIND_THRESHOLD
+    rec_k, prec_k, f1_k, auc_k, sup_k = {}, {}, {}, {}, {}
+    for j, k in enumerate(kinds):
+        tp, t, pp = int((T[:, j] & H[:, j]).sum()), int(T[:, j].sum()), int(H[:, j].sum())
+        rec_k[k] = tp / t if t else None
+        prec_k[k] = tp / pp if pp else None
+        f1_k[k] = 2 * tp / (t + pp) if (t + pp) else None
+        auc_k[k] = _num(roc_auc_score(T[:, j], P[:, j])) if 0 < t < n else None
+        sup_k[k] = t
+    cols = decoded_columns(classes, kinds)
+    names = decode(H, kinds) if n else np.zeros(0, dtype=object)
+    pred = np.array([cols.index(c) if c in cols else cols.index(OTHER) for c in names], dtype=int)
+    K = len(classes)
+    cm = np.zeros((K, len(cols)), dtype=int)
+    np.add.at(cm, (y, pred), 1)
+    recall, precision, f1, present = {}, {}, {}, []
+    for k, c in enumerate(classes):
+        t, pp, tp = cm[k].sum(), cm[:, k].sum(), cm[k, k]
+        recall[c] = tp / t if t else None
+        precision[c] = tp / pp if pp else None
+        f1[c] = 2 * tp / (t + pp) if (t + pp) else None
+        if t:
+            present.append(c)
+    rec_vals = [recall[c] for c in present]
+    f1_vals = [f1[c] for c in classes if f1[c] is not None]
+    kf1 = [v for v in f1_k.values() if v is not None]
+    kauc = [v for v in auc_k.values() if v is not None]
+    exact = (T == H).all(axis=1)
+    return {"n": n, "mode": "multilabel", "classes": classes, "fault_kinds": kinds,
+            "n_per_class": {c: int(cm[k].sum()) for k, c in enumerate(classes)},
+            "n_per_kind": sup_k, "threshold": KIND_THRESHOLD,
+            "per_kind_recall": rec_k, "per_kind_precision": prec_k, "per_kind_f1": f1_k, "per_kind_roc_auc": auc_k,
+            "macro_f1_kinds": float(np.mean(kf1)) if kf1 else None,
+            "subset_accuracy": float(exact.mean()) if n else None,
+            "hamming_loss": float((T != H).mean()) if n else None,
+            "accuracy": float(np.trace(cm[:, :K]) / n) if n else None,
+            "balanced_accuracy": float(np.mean(rec_vals)) if rec_vals else None,
+            "macro_f1": float(np.mean(f1_vals)) if f1_vals else None,
+            "per_class_recall": recall, "per_class_precision": precision, "per_class_f1": f1,
+            "confusion_columns": cols, "confusion_matrix": cm.tolist(),
+            "roc_auc": float(np.mean(kauc)) if len(kauc) == J and J else None}
+
+
 def prob_columns(classes) -> list[str]:
     """``p_<class>`` column names."""
     return [f"p_{c}" for c in classes]
 
 
-def per_recording(recording_id, y, P, recordings: pd.DataFrame | None = None, classes=None) -> pd.DataFrame:
+def per_recording(recording_id, y, P, recordings: pd.DataFrame | None = None, classes=None,
+                  kinds=None) -> pd.DataFrame:
     """One row per recording (in first-appearance order): ``recording_id``, ``label``, one
     ``p_<class>`` per class (mean window probability), ``p_defect`` (1 - p_healthy; NaN without a
     healthy class), ``prediction`` (most probable class name), ``n_windows``; merged with
-    ``recordings`` metadata when given.  ``P`` is [n, K]; a 1-D ``P`` is P(outer) of the binary task."""
-    from .classes import DEFAULT_CLASSES, HEALTHY
+    ``recordings`` metadata when given.  ``P`` is [n, K]; a 1-D ``P`` is P(outer) of the binary task.
+    Multi-label (``kinds`` given, ``P`` [n, n_kinds]): one ``p_<kind>`` per fault kind, ``p_defect``
+    = the largest of them, ``prediction`` = the decoded class name (each kind on when > 0.5)."""
+    from .classes import DEFAULT_CLASSES, HEALTHY, KIND_THRESHOLD, decode
 
     P = np.asarray(P, dtype=float)
     if P.ndim == 1:
         P = np.column_stack([1 - P, P])
     classes = list(DEFAULT_CLASSES if classes is None else classes)
-    cols = prob_columns(classes)
+    cols = prob_columns(classes if kinds is None else kinds)
     df = pd.DataFrame(P, columns=cols)
     df.insert(0, "recording_id", np.asarray(recording_id, dtype=object))
     df.insert(1, "label", np.asarray(y).astype(int))
     g = df.groupby("recording_id", sort=False)
     out = g[cols].mean()
     out.insert(0, "label", g["label"].first())
-    out["p_defect"] = 1.0 - out[f"p_{HEALTHY}"] if HEALTHY in classes else np.nan
-    out["prediction"] = np.asarray(classes, dtype=object)[out[cols].to_numpy().argmax(axis=1)]
+    if kinds is not None:
+        Q = out[cols].to_numpy()
+        out["p_defect"] = Q.max(axis=1) if Q.shape[1] else 0.0
+        out["prediction"] = decode(Q > KIND_THRESHOLD, list(kinds))
+    else:
+        out["p_defect"] = 1.0 - out[f"p_{HEALTHY}"] if HEALTHY in classes else np.nan
+        out["prediction"] = np.asarray(classes, dtype=object)[out[cols].to_numpy().argmax(axis=1)]
     out["n_windows"] = g["label"].size()
     out = out.reset_index()
     if recordings is not None:
@@ -196,25 +281,32 @@ BREAKDOWNS = {
 }
 
 
-def _bin_metrics(s: pd.DataFrame, classes, healthy: int) -> dict:
+def _bin_metrics(s: pd.DataFrame, classes, healthy: int, kinds=None) -> dict:
     """accuracy, balanced accuracy, recall of the faulty recordings (right class) and healthy
-    specificity of the per-recording rows ``s``; in the binary task also the outer recall."""
-    P = s[prob_columns(classes)].to_numpy()
-    m = multiclass_metrics(s["label"], P, classes)
+    specificity of the per-recording rows ``s``; in the binary task also the outer recall.
+    Multi-label (``kinds``): the decoded class decides; plus subset accuracy and Hamming loss."""
     y = s["label"].to_numpy()
-    right = P.argmax(axis=1) == y
+    if kinds is not None:
+        m = multilabel_metrics(y, s[prob_columns(kinds)].to_numpy(), classes, kinds)
+        right = s["prediction"].to_numpy() == np.asarray(classes, dtype=object)[y]
+    else:
+        P = s[prob_columns(classes)].to_numpy()
+        m = multiclass_metrics(y, P, classes)
+        right = P.argmax(axis=1) == y
     faulty = y != healthy
     out = {"n": m["n"], "accuracy": m["accuracy"], "balanced_accuracy": m["balanced_accuracy"],
            "recall_faulty": float(right[faulty].mean()) if faulty.any() else None,
            "specificity_healthy": float(right[~faulty].mean()) if (~faulty).any() else None,
            "n_faulty": int(faulty.sum()), "n_healthy": int((~faulty).sum())}
-    if len(classes) == 2:
+    if kinds is not None:
+        out.update(subset_accuracy=m["subset_accuracy"], hamming_loss=m["hamming_loss"])
+    elif len(classes) == 2:
         out["recall_outer"] = out["recall_faulty"]
         out["n_outer"] = out["n_faulty"]
     return out
 
 
-def breakdowns(rec: pd.DataFrame, edges: dict | None = None, classes=None) -> tuple[dict, dict]:
+def breakdowns(rec: pd.DataFrame, edges: dict | None = None, classes=None, kinds=None) -> tuple[dict, dict]:
     """Per-recording metrics per bin of SNR, speed and defect width.
 
     ``rec`` = :func:`per_recording` output with metadata.  SNR and speed bins hold accuracy,
@@ -231,7 +323,9 @@ def breakdowns(rec: pd.DataFrame, edges: dict | None = None, classes=None) -> tu
     classes = list(DEFAULT_CLASSES if classes is None else classes)
     healthy = classes.index(HEALTHY) if HEALTHY in classes else -1
     keys = ("accuracy", "balanced_accuracy", "recall_faulty", "specificity_healthy", "n_faulty", "n_healthy")
-    if len(classes) == 2:
+    if kinds is not None:
+        keys += ("subset_accuracy", "hamming_loss")
+    elif len(classes) == 2:
         keys += ("recall_outer", "n_outer")
     edges = dict(edges or {})
     out = {}
@@ -247,7 +341,7 @@ def breakdowns(rec: pd.DataFrame, edges: dict | None = None, classes=None) -> tu
             s = sub[idx == k]
             if len(s) == 0:
                 continue
-            m = _bin_metrics(s, classes, healthy)
+            m = _bin_metrics(s, classes, healthy, kinds)
             entry = {"bin": _label(lo, hi, scale, unit), "lo": lo, "hi": hi, "n": m["n"]}
             if col == "defect_width":
                 entry.update({k2: m[k2] for k2 in ("recall_faulty", "recall_outer") if k2 in m})
@@ -256,25 +350,29 @@ def breakdowns(rec: pd.DataFrame, edges: dict | None = None, classes=None) -> tu
             bins.append(entry)
         none = sub[np.asarray(sub[col].isna())]
         if len(none) and col == "snr_db":
-            m = _bin_metrics(none, classes, healthy)
+            m = _bin_metrics(none, classes, healthy, kinds)
             bins.append({"bin": "none", "lo": None, "hi": None, "n": m["n"], **{k2: m[k2] for k2 in keys}})
         entry = {"title": title, "unit": unit, "bins": bins}
         if col == "defect_width":
-            allm = _bin_metrics(rec, classes, healthy)
+            allm = _bin_metrics(rec, classes, healthy, kinds)
             entry["overall"] = {k2: allm[k2] for k2 in ("recall_faulty", "n_faulty", "specificity_healthy",
                                                          "n_healthy", "recall_outer", "n_outer") if k2 in allm}
         out[col] = entry
     return out, edges
 
 
-def evaluate_probabilities(windows, P, edges: dict | None = None) -> tuple[dict, pd.DataFrame, dict]:
+def evaluate_probabilities(windows, P, edges: dict | None = None, kinds=None) -> tuple[dict, pd.DataFrame, dict]:
     """Metrics of window class probabilities ``P`` [n, K] (``windows.classes`` order) on
     :class:`models.windows.Windows`: ``({"window": ..., "recording": ..., "breakdowns": ...},
-    per-recording table, bin edges)``."""
+    per-recording table, bin edges)``.  Multi-label: ``kinds`` given and ``P`` [n, n_kinds]."""
     classes = list(windows.classes)
-    rec = per_recording(windows.recording_id, windows.label, P, windows.recordings, classes)
-    br, edges = breakdowns(rec, edges, classes)
-    res = {"window": multiclass_metrics(windows.label, P, classes),
-           "recording": multiclass_metrics(rec["label"], rec[prob_columns(classes)].to_numpy(), classes),
-           "breakdowns": br}
+    rec = per_recording(windows.recording_id, windows.label, P, windows.recordings, classes, kinds)
+    br, edges = breakdowns(rec, edges, classes, kinds)
+    if kinds is None:
+        res = {"window": multiclass_metrics(windows.label, P, classes),
+               "recording": multiclass_metrics(rec["label"], rec[prob_columns(classes)].to_numpy(), classes)}
+    else:
+        res = {"window": multilabel_metrics(windows.label, P, classes, kinds),
+               "recording": multilabel_metrics(rec["label"], rec[prob_columns(kinds)].to_numpy(), classes, kinds)}
+    res["breakdowns"] = br
     return res, rec, edges

@@ -8,6 +8,8 @@
   sampling rate: rows are resampled to the model's).
 
 Classes come from the dataset manifest (``classes``; default healthy, outer: :mod:`models.classes`).
+When a class is combined (``inner+outer``) every model is trained **multi-label** by default (one
+probability per fault kind; ``multi_label`` forces or disables it: :func:`models.classes.resolve_mode`).
 :func:`evaluate` and :func:`predict` load model folders: :data:`models.artifacts.TRUST_NOTE`.
 """
 from __future__ import annotations
@@ -23,7 +25,7 @@ from faultgen.errors import FaultgenError, ParameterError
 
 from . import baselines
 from .artifacts import MODEL_NAMES, CNNModel, load_model, new_model
-from .classes import manifest_classes
+from .classes import KIND_THRESHOLD, MULTILABEL, manifest_classes, resolve_mode
 from .data import (SPLITS, default_channel, drop_invisible, file_columns, load_manifest, manifest_fs, open_dataset,
                    read_split)
 from .metrics import evaluate_probabilities, jsonable, prob_columns
@@ -113,14 +115,16 @@ def train(data_dir, model="all", out_dir="runs/default", seed: int = 0, epochs: 
           batch_size: int | None = None, lr: float | None = None, patience: int | None = None,
           channel: str | None = None, window: int | None = None, hop: int | None = None,
           fs: float | None = None, progress: bool = True, prewhiten: bool | None = None,
-          min_visibility: float | None = None) -> dict:
+          min_visibility: float | None = None, multi_label: bool | None = None) -> dict:
     """Train ``model`` (``'all'`` or one of :data:`models.MODEL_NAMES`) on ``data_dir``.
 
     ``epochs``/``batch_size``/``lr``/``patience``/``prewhiten`` are CNN settings (defaults
     :data:`CNN_DEFAULTS`; ``prewhiten`` whitens each window's spectrum before the network);
     ``channel``/``window``/``hop``/``fs`` override :func:`resolve_spec`.  ``min_visibility`` drops
     faulty train/validation recordings whose static fault visibility is below it
-    (:func:`models.data.drop_invisible`; the test split is kept whole).  Writes
+    (:func:`models.data.drop_invisible`; the test split is kept whole).  ``multi_label``: None
+    (automatic: multi-label when a class is combined), True (force: targets multi-hot over the
+    fault kinds of the classes) or False (multi-class, one output per class).  Writes
     ``out_dir/<model>/``, ``out_dir/<model>/test_predictions.csv``, ``out_dir/metrics.json``
     (replaced on every run) and ``out_dir/report.md`` + PNGs.  Returns the metrics dict.
     """
@@ -135,6 +139,7 @@ def train(data_dir, model="all", out_dir="runs/default", seed: int = 0, epochs: 
 
     ds = open_dataset(data_dir)  # manifest, completeness and shard checksums
     classes = manifest_classes(ds.manifest)
+    mode = resolve_mode(classes, multi_label)
     check_output_dir(out_dir, create=False)  # before any work: a read-only / file --out fails in one line
     tr_files = ds.split_files("train")
     ch = channel or default_channel(ds.manifest, file_columns(tr_files[0]))
@@ -152,7 +157,7 @@ def train(data_dir, model="all", out_dir="runs/default", seed: int = 0, epochs: 
     batches["test"] = read_split(data_dir, "test", ch, ds=ds)
     _check_disjoint(batches)
     spec = resolve_spec(data_dir, ch, window, hop, fs, batches["train"])
-    log(f"channel {spec.channel!r} at {spec.fs:g} Hz, window {spec.window}, hop {spec.hop}")
+    log(f"channel {spec.channel!r} at {spec.fs:g} Hz, window {spec.window}, hop {spec.hop}; {mode}")
     W = {s: make_windows(b, spec, require_labels=True, classes=classes) for s, b in batches.items()}
     del batches
     for s, w in W.items():
@@ -185,37 +190,45 @@ def train(data_dir, model="all", out_dir="runs/default", seed: int = 0, epochs: 
     results, tables, edges, cnn_history = {}, {}, None, None
     for name in names:
         log(f"{name}: training")
-        m = new_model(name, spec, classes, **(cnn_kw if name == "cnn" else {}))
+        m = new_model(name, spec, classes, mode, **(cnn_kw if name == "cnn" else {}))
         m.fit(W["train"], val, seed=int(seed))
         mdir = m.save(out_dir / name)
         p_test, dt = _timed_predict(m, W["test"])
-        res, rec, edges = evaluate_probabilities(W["test"], p_test, edges)
+        res, rec, edges = evaluate_probabilities(W["test"], p_test, edges, m.kinds)
         entry = {"path": name, "kind": m.kind, "test": res, "info": m.info,
                  "timing": {"train_seconds": m.train_seconds, "inference_seconds": dt,
                             "inference_windows_per_s": len(W["test"]) / dt if dt > 0 else None}}
         if val is not None:
             p_val = m.predict_proba(val)
-            vres, _, _ = evaluate_probabilities(val, p_val, None)
+            vres, _, _ = evaluate_probabilities(val, p_val, None, m.kinds)
             entry["validation"] = {"window": vres["window"], "recording": vres["recording"]}
         results[name] = entry
         tables[name] = (rec, (W["test"].label, p_test))
         if isinstance(m, CNNModel):
             cnn_history = m.history
             entry["history"] = m.history
-        _write_predictions(rec, mdir / "test_predictions.csv", classes)
+        _write_predictions(rec, mdir / "test_predictions.csv", m.outputs)
         r = res["recording"]
+        extra = (f", subset acc {_f(r['subset_accuracy'])}, per-kind macro-F1 {_f(r['macro_f1_kinds'])}"
+                 if m.multilabel else "")
         log(f"{name}: trained in {m.train_seconds:.1f} s; test per recording acc {_f(r['accuracy'])}, "
-            f"balanced {_f(r['balanced_accuracy'])}, macro-F1 {_f(r['macro_f1'])}")
+            f"balanced {_f(r['balanced_accuracy'])}, macro-F1 {_f(r['macro_f1'])}{extra}")
 
     metrics = {
         "dataset": {"path": str(data_dir), "splits": {s: _split_summary(w) for s, w in W.items()}},
-        "spec": spec.to_dict(), "seed": int(seed), "classes": list(classes),
-        "decision": "most probable class (binary: p_outer > 0.5)",
+        "spec": spec.to_dict(), "seed": int(seed), "classes": list(classes), "mode": mode,
+        "decision": (f"each fault kind on when its probability > {KIND_THRESHOLD:g}; the on-kinds decode to "
+                     "the class name (none: healthy)") if mode == MULTILABEL
+        else "most probable class (binary: p_outer > 0.5)",
         "aggregation": "per recording = mean of window probabilities",
         "feature_extraction_seconds": feat_seconds,
         "cnn_settings": {k: v for k, v in cnn_kw.items() if k != "progress"} if "cnn" in names else None,
         "bins": edges, "models": results,
     }
+    if mode == MULTILABEL:
+        from .classes import fault_kinds
+
+        metrics["fault_kinds"] = list(fault_kinds(classes))
     metrics = jsonable(metrics)
     from faultgen.io.parquet import write_json_atomic
 
@@ -286,9 +299,10 @@ def evaluate(model_path, data_dir, split: str = "test", channel: str | None = No
     m = _load_trusted(model_path, pickled)
     w = make_windows(b, m.spec, require_labels=True, classes=m.classes)
     p, dt = _timed_predict(m, w)
-    res, _, _ = evaluate_probabilities(w, p)
+    res, _, _ = evaluate_probabilities(w, p, kinds=m.kinds)
     out = {"model": m.name, "model_path": str(model_path), "data": str(data_dir), "split": split,
-           "spec": m.spec.to_dict(), "classes": list(m.classes), "counts": _split_summary(w), **res,
+           "spec": m.spec.to_dict(), "classes": list(m.classes), "mode": m.mode,
+           **({"fault_kinds": list(m.kinds)} if m.multilabel else {}), "counts": _split_summary(w), **res,
            "timing": {"inference_seconds": dt, "inference_windows_per_s": len(w) / dt if dt > 0 else None}}
     return jsonable(out)
 
@@ -297,7 +311,9 @@ def predict(model_path, parquet_file, channel: str | None = None, allow_resample
     """``DataFrame(recording_id, p_<class>…, prediction)`` for every row of ``parquet_file``.
 
     ``p_<class>`` = mean of the window probabilities of the recording, one column per class of
-    the model; ``prediction`` = the most probable class.  Rows at a higher sampling rate are
+    the model; ``prediction`` = the most probable class.  Multi-label models: one ``p_<kind>`` per
+    fault kind and ``prediction`` = the decoded class (each kind on when its probability > 0.5,
+    e.g. ``inner+outer``; none on: ``healthy``).  Rows at a higher sampling rate are
     resampled to the model's; rows below it are refused unless ``allow_resample``
     (:func:`check_input_rate`).  ``channel`` overrides the model's channel (e.g. ``accel``).
     The input is read and checked before the model is loaded (:data:`models.artifacts.TRUST_NOTE`).
@@ -311,7 +327,7 @@ def predict(model_path, parquet_file, channel: str | None = None, allow_resample
     m = _load_trusted(model_path, pickled)
     w = make_windows(b, m.spec, require_labels=False, classes=m.classes)
     p = m.predict_proba(w)
-    rec = per_recording(w.recording_id, w.label, p, classes=m.classes)
-    out = rec[["recording_id", *prob_columns(m.classes), "prediction"]].copy()
+    rec = per_recording(w.recording_id, w.label, p, classes=m.classes, kinds=m.kinds)
+    out = rec[["recording_id", *prob_columns(m.outputs), "prediction"]].copy()
     out["recording_id"] = out["recording_id"].astype(str)
     return out
