@@ -336,7 +336,9 @@ class CNNModel(TrainedModel):
             raise FaultgenError(f"{d / CONFIG_FILE}: CNN window {clf.window_} differs from spec window {spec.window}")
         m = cls.__new__(cls)
         TrainedModel.__init__(m, cfg["name"], spec, cfg["classes"], cfg["mode"])
-        if clf.multilabel_ != m.multilabel or [str(c) for c in clf.classes_.tolist()] != list(m.outputs):
+        outs = [str(c) for c in clf.classes_.tolist()]
+        if clf.multilabel_ != m.multilabel or (outs if m.multilabel else sorted(outs)) != \
+                (list(m.outputs) if m.multilabel else sorted(m.outputs)):
             raise FaultgenError(f"{d / CONFIG_FILE}: the network's outputs {clf.classes_.tolist()} "
                                 f"({'multi-label' if clf.multilabel_ else 'multi-class'}) do not match mode "
                                 f"{m.mode!r} with {list(m.outputs)}")

@@ -140,6 +140,9 @@ def train(data_dir, model="all", out_dir="runs/default", seed: int = 0, epochs: 
     ds = open_dataset(data_dir)  # manifest, completeness and shard checksums
     classes = manifest_classes(ds.manifest)
     mode = resolve_mode(classes, multi_label)
+    if mode != MULTILABEL and "envelope" in names and any("+" in c for c in classes):
+        raise ParameterError("multi_label", multi_label, "the classical diagnoser (envelope) decides combined "
+                             "classes only multi-label: drop --no-multi-label or choose another --model")
     check_output_dir(out_dir, create=False)  # before any work: a read-only / file --out fails in one line
     tr_files = ds.split_files("train")
     ch = channel or default_channel(ds.manifest, file_columns(tr_files[0]))

@@ -7,7 +7,8 @@ frequency, in faultgen's row schema (``accel`` channel, m/s^2):
 * ``healthy``: noise only;
 * ``outer``: impacts at BPFO, constant amplitude;
 * ``inner``: impacts at BPFI, amplitude-modulated at the shaft speed (load zone);
-* ``ball``: impacts at 2×BSF, amplitude-modulated at the cage frequency FTF.
+* ``ball``: impacts at 2×BSF, amplitude-modulated at the cage frequency FTF;
+* a combined fault (``inner+outer``): the impact trains of its kinds added.
 
 6205 geometry (9 balls, d = 7.94 mm, D = 39.04 mm, α = 0), 1500–2100 rpm, 20 kHz.  The classes
 differ only by the timing of the impacts, which is what the classical diagnoser reads; they make
@@ -33,7 +34,11 @@ def orders():
             "bsf": D_PITCH / (2 * D_BALL) * (1 - g * g), "ftf": (1 - g) / 2}
 
 
-def signal(fault: str, rpm: float, seconds: float, rng, fs: float = FS, amp: float = 3.0) -> np.ndarray:
+def signal(fault: str, rpm: float, seconds: float, rng, fs: float = FS, amp: float = 3.0,
+           ring_hz: dict | None = None) -> np.ndarray:
+    """Noise plus the impact train of each kind of ``fault`` (a combined fault such as
+    ``inner+outer`` adds the trains of its kinds); ``ring_hz`` gives a kind its own resonance
+    (default 3 kHz for every kind)."""
     n = int(fs * seconds)
     t = np.arange(n) / fs
     x = rng.normal(0.0, 1.0, n)
@@ -41,16 +46,17 @@ def signal(fault: str, rpm: float, seconds: float, rng, fs: float = FS, amp: flo
         return x.astype(np.float32)
     fr = rpm / 60.0
     o = orders()
-    rate, mod = {"outer": (o["bpfo"] * fr, None), "inner": (o["bpfi"] * fr, fr),
-                 "ball": (2 * o["bsf"] * fr, o["ftf"] * fr)}[fault]
     ring_t = t[: int(0.004 * fs)]
-    ring = np.exp(-1500.0 * ring_t) * np.sin(2 * np.pi * 3000.0 * ring_t)
-    phase = rng.uniform(0, 2 * np.pi)
-    for t0 in np.arange(rng.uniform(0, 1 / rate), seconds, 1.0 / rate):
-        a = amp * (1.0 if mod is None else 0.5 * (1 + np.cos(2 * np.pi * mod * t0 + phase)))
-        i = int(t0 * fs)
-        seg = ring[: n - i]
-        x[i:i + seg.size] += a * seg
+    for kind in fault.split("+"):
+        ring = np.exp(-1500.0 * ring_t) * np.sin(2 * np.pi * (ring_hz or {}).get(kind, 3000.0) * ring_t)
+        rate, mod = {"outer": (o["bpfo"] * fr, None), "inner": (o["bpfi"] * fr, fr),
+                     "ball": (2 * o["bsf"] * fr, o["ftf"] * fr)}[kind]
+        phase = rng.uniform(0, 2 * np.pi)
+        for t0 in np.arange(rng.uniform(0, 1 / rate), seconds, 1.0 / rate):
+            a = amp * (1.0 if mod is None else 0.5 * (1 + np.cos(2 * np.pi * mod * t0 + phase)))
+            i = int(t0 * fs)
+            seg = ring[: n - i]
+            x[i:i + seg.size] += a * seg
     return x.astype(np.float32)
 
 

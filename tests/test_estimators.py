@@ -65,13 +65,13 @@ def test_diagnoser_api_checks(check):
     check("ClassicalDiagnoser", ClassicalDiagnoser(fs=fab.FS))
 
 
-def _windows(per_class=6, classes=("healthy", "outer", "inner", "ball"), seed=0, n=4096):
+def _windows(per_class=6, classes=("healthy", "outer", "inner", "ball"), seed=0, n=4096, ring_hz=None, amp=3.0):
     rng = np.random.default_rng(seed)
     X, y, rpm = [], [], []
     for _ in range(per_class):
         for c in classes:
             r = float(rng.uniform(1500, 2100))
-            X.append(fab.signal(c, r, n / fab.FS, rng))
+            X.append(fab.signal(c, r, n / fab.FS, rng, amp=amp, ring_hz=ring_hz))
             y.append(c)
             rpm.append(r)
     o = fab.orders()
@@ -158,3 +158,118 @@ def test_binary_diagnoser_keeps_the_envelope_score_and_physics_threshold(packed)
     old = EnvelopeBaseline(threshold=PHYSICS_THRESHOLD).fit(X[:, 5:], None, fs=fab.FS, bpfo=X[:, 1])
     np.testing.assert_allclose(est.predict_proba(X)[:, 1], old.predict_proba(X[:, 5:])[:, 1], rtol=1e-9)
     assert est.score(X, y) >= 0.75
+
+
+# -- multi-label (targets: 0/1 indicator over fault kinds) -------------------------------------------
+ML_CLASSES = ("healthy", "outer", "inner", "inner+outer")
+ML_KINDS = ["outer", "inner"]
+
+
+def _ml_windows(per_class, seed, n=4096):
+    """Fabricated windows of the combined-fault task (packed for the diagnoser), their multi-hot
+    targets over ML_KINDS and class names.  Outer impacts ring at 3 kHz, inner ones at 6.5 kHz, so
+    a small CNN separates the kinds from a few hundred windows as the envelope features do."""
+    from models.classes import multi_hot
+
+    Xp, y = _windows(per_class, classes=ML_CLASSES, seed=seed, n=n, ring_hz={"outer": 3000.0, "inner": 6500.0}, amp=6.0)
+    labels = np.array([ML_CLASSES.index(c) for c in y])
+    return Xp, multi_hot(labels, ML_CLASSES, ML_KINDS), y
+
+
+@pytest.fixture(scope="module")
+def ml_packed():
+    return _ml_windows(40, seed=2), _ml_windows(10, seed=3), _ml_windows(10, seed=4)
+
+
+def _f1_per_kind(Y, H):
+    from sklearn.metrics import f1_score
+
+    return f1_score(Y, H, average=None)
+
+
+def test_cnn_learns_a_multilabel_problem(ml_packed):
+    """One sigmoid per kind: predict_proba [n, 2] in (0, 1), predict = indicator of p > 0.5,
+    classes_ = label_names; on the fabricated combined-fault task (impact trains at BPFO and BPFI,
+    added for inner+outer) every kind's test F1 >= 0.8 and subset accuracy >= 0.7 (chance: 0.5, 0.25)."""
+    (X, Y, _), (Xv, Yv, _), (Xt, Yt, _) = ml_packed
+    S = lambda A: A[:, 5:2053].astype(np.float32)  # noqa: E731  (2048 raw samples)
+    clf = CNNClassifier(epochs=15, batch_size=16, width=8, patience=5, label_names=ML_KINDS,
+                        num_threads=1).fit(S(X), Y, S(Xv), Yv)
+    assert clf.multilabel_ and list(clf.classes_) == ML_KINDS and clf.net_[-1].out_features == 2
+    P = clf.predict_proba(S(Xt))
+    assert P.shape == (len(Xt), 2) and np.all((P > 0) & (P < 1))
+    H = clf.predict(S(Xt))
+    np.testing.assert_array_equal(H, (P > 0.5).astype(int))
+    assert np.all(_f1_per_kind(Yt, H) >= 0.8), _f1_per_kind(Yt, H)
+    assert clf.score(S(Xt), Yt) >= 0.7  # subset (exact-match) accuracy
+    # label_names must match the columns; a 1-D y with label_names is refused
+    with pytest.raises(ParameterError) as e:
+        clone(clf).set_params(label_names=["outer"]).fit(S(X), Y)
+    assert e.value.field == "label_names"
+    with pytest.raises(ParameterError, match="multi-label"):
+        clone(clf).fit(S(X), np.array(["a", "b"] * (len(X) // 2)))
+
+
+def test_cnn_multilabel_pipeline_gridsearch_predefined_split_clone_and_save(ml_packed, tmp_path):
+    (X, Y, _), (Xv, Yv, _), _ = ml_packed
+    Xs, Xvs = X[:, 5:1029].astype(np.float32), Xv[:, 5:1029].astype(np.float32)
+    fold = np.r_[np.full(len(Xs), -1), np.zeros(len(Xvs), dtype=int)]
+    pipe = Pipeline([("id", FunctionTransformer()),
+                     ("cnn", CNNClassifier(epochs=2, batch_size=16, width=4, label_names=ML_KINDS))])
+    gs = GridSearchCV(pipe, {"cnn__lr": [1e-3, 3e-3]}, cv=PredefinedSplit(fold), scoring="f1_macro", refit=True)
+    gs.fit(np.vstack([Xs, Xvs]), np.vstack([Y, Yv]))
+    assert len(gs.cv_results_["params"]) == 2 and gs.predict(Xvs).shape == Yv.shape
+    c = clone(pipe.named_steps["cnn"])
+    assert c.get_params()["label_names"] == ML_KINDS and not hasattr(c, "net_")
+    assert cross_val_score(clone(c), Xs, Y, cv=2).shape == (2,)
+    fitted = c.fit(Xs, Y)
+    fitted.save(tmp_path / "m")
+    back = CNNClassifier.load(tmp_path / "m")
+    assert back.multilabel_ and list(back.classes_) == ML_KINDS
+    np.testing.assert_allclose(back.predict_proba(Xvs), fitted.predict_proba(Xvs), rtol=1e-6)
+
+
+@pytest.mark.parametrize("name", ["logreg", "forest", "gboost"])
+def test_feature_pipelines_learn_a_multilabel_problem(ml_packed, name):
+    """MultiOutputClassifier pipelines selected by GridSearchCV + PredefinedSplit on the mean
+    per-kind validation log loss; every kind's test F1 >= 0.8 on the fabricated combined task."""
+    from models.baselines import kind_probabilities, select_and_fit
+    from models.windows import WindowSpec, Windows
+
+    def feats(A):
+        o = fab.orders()
+        spec = WindowSpec("accel", fab.FS, A.shape[1] - 5, 512)
+        rpm = A[:, 0]
+        orders = np.column_stack([o[k] * np.ones(len(A)) for k in ("bpfo", "bpfi", "bsf", "ftf")])
+        w = Windows(A[:, 5:].astype(np.float32), np.arange(len(A)).astype(str).astype(object),
+                    np.zeros(len(A), int), rpm, orders[:, 0], spec, None, orders, ML_CLASSES)
+        from models.baselines import window_features
+
+        return window_features(w, families=ML_CLASSES)[0]
+
+    (X, Y, _), (Xv, Yv, _), (Xt, Yt, _) = ml_packed
+    kw = {}
+    pipe, info = select_and_fit(name, feats(X), Y, feats(Xv), Yv, seed=0, **kw)
+    assert info["selected_on"].startswith("mean per-kind validation log loss (GridSearchCV")
+    assert len(info["selection"]) == 2 + (name == "logreg") and "val_macro_f1" in info["selection"][0]
+    P = kind_probabilities(pipe, feats(Xt))
+    assert P.shape == (len(Xt), 2)
+    f1 = _f1_per_kind(Yt, (P > 0.5).astype(int))
+    assert np.all(f1 >= 0.8), (name, f1)
+
+
+def test_diagnoser_multilabel_each_family_decides_alone(ml_packed):
+    (X, Y, _), _, (Xt, Yt, yt) = ml_packed
+    est = ClassicalDiagnoser(fs=fab.FS, label_names=ML_KINDS).fit(X, Y)
+    assert list(est.classes_) == ML_KINDS and set(est.thresholds_) == set(ML_KINDS)
+    P, H = est.predict_proba(Xt), est.predict(Xt)
+    assert P.shape == (len(Xt), 2) and np.all((P > 0) & (P < 1))
+    np.testing.assert_array_equal(H, (P > 0.5).astype(int))  # r_c > 1 <=> logistic(ln r_c / T) > 0.5
+    assert np.all(_f1_per_kind(Yt, H) >= 0.8), _f1_per_kind(Yt, H)
+    assert clone(est).get_params()["label_names"] == ML_KINDS
+    with pytest.raises(ParameterError) as e:
+        ClassicalDiagnoser(fs=fab.FS).fit(X, Y)  # a multi-label y needs the family of every column
+    assert e.value.field == "label_names"
+    with pytest.raises(ParameterError) as e:
+        ClassicalDiagnoser(fs=fab.FS, label_names=["outer", "cage"]).fit(X, Y)
+    assert e.value.field == "label_names"
