@@ -1,4 +1,5 @@
-"""Classification metrics per window and per recording, and breakdowns by defect width, SNR, speed.
+"""Classification metrics per window and per recording, and breakdowns by defect width, fault
+visibility, SNR, speed.
 
 Per-recording class probabilities are the **mean of the window probability vectors** of each
 ``recording_id``; the prediction is the most probable class (in the binary healthy-vs-outer task
@@ -278,7 +279,10 @@ BREAKDOWNS = {
     "snr_db": (1.0, "dB", "SNR"),
     "rpm": (1.0, "rpm", "speed"),
     "defect_width": (1e3, "mm", "defect width (outer recordings)"),
+    "fault_visibility": (1.0, "", "static fault visibility (faulty recordings)"),
 }
+#: Breakdowns over the faulty recordings only (a healthy row's size or visibility is meaningless).
+FAULTY_ONLY = ("defect_width", "fault_visibility")
 
 
 def _bin_metrics(s: pd.DataFrame, classes, healthy: int, kinds=None) -> dict:
@@ -307,13 +311,13 @@ def _bin_metrics(s: pd.DataFrame, classes, healthy: int, kinds=None) -> dict:
 
 
 def breakdowns(rec: pd.DataFrame, edges: dict | None = None, classes=None, kinds=None) -> tuple[dict, dict]:
-    """Per-recording metrics per bin of SNR, speed and defect width.
+    """Per-recording metrics per bin of SNR, speed, defect width and fault visibility.
 
     ``rec`` = :func:`per_recording` output with metadata.  SNR and speed bins hold accuracy,
     balanced accuracy, the recall of the faulty recordings (``recall_faulty``: right fault class;
     ``recall_outer`` too in the binary task) and healthy specificity; rows without SNR (noise-free)
-    get a bin ``"none"``.  Defect-width bins use the **faulty** recordings only (a healthy row's
-    width is meaningless) and report their recall; ``overall`` gives the recall over all faulty rows
+    get a bin ``"none"``.  Defect-width and visibility bins use the **faulty** recordings only (a
+    healthy row's width or visibility is meaningless) and report their recall; ``overall`` gives the recall over all faulty rows
     and the specificity over all healthy rows.  ``edges`` (column -> list of (lo, hi)) fixes the bins
     so that several models share them; computed from ``rec`` when missing.  Returns
     ``(breakdowns, edges)``.
@@ -332,7 +336,7 @@ def breakdowns(rec: pd.DataFrame, edges: dict | None = None, classes=None, kinds
     for col, (scale, unit, title) in BREAKDOWNS.items():
         if col not in rec or rec[col].isna().all():
             continue
-        sub = rec[rec["label"] != healthy] if col == "defect_width" else rec
+        sub = rec[rec["label"] != healthy] if col in FAULTY_ONLY else rec
         if col not in edges:
             edges[col] = bin_edges(sub[col])
         idx = _assign(sub[col], edges[col])
@@ -343,7 +347,7 @@ def breakdowns(rec: pd.DataFrame, edges: dict | None = None, classes=None, kinds
                 continue
             m = _bin_metrics(s, classes, healthy, kinds)
             entry = {"bin": _label(lo, hi, scale, unit), "lo": lo, "hi": hi, "n": m["n"]}
-            if col == "defect_width":
+            if col in FAULTY_ONLY:
                 entry.update({k2: m[k2] for k2 in ("recall_faulty", "recall_outer") if k2 in m})
             else:
                 entry.update({k2: m[k2] for k2 in keys})
@@ -353,7 +357,7 @@ def breakdowns(rec: pd.DataFrame, edges: dict | None = None, classes=None, kinds
             m = _bin_metrics(none, classes, healthy, kinds)
             bins.append({"bin": "none", "lo": None, "hi": None, "n": m["n"], **{k2: m[k2] for k2 in keys}})
         entry = {"title": title, "unit": unit, "bins": bins}
-        if col == "defect_width":
+        if col in FAULTY_ONLY:
             allm = _bin_metrics(rec, classes, healthy, kinds)
             entry["overall"] = {k2: allm[k2] for k2 in ("recall_faulty", "n_faulty", "specificity_healthy",
                                                          "n_healthy", "recall_outer", "n_outer") if k2 in allm}

@@ -10,6 +10,7 @@ PLOTS = {
     "roc": "roc_curves.png",
     "snr": "accuracy_vs_snr.png",
     "width": "recall_vs_defect_width.png",
+    "visibility": "recall_vs_visibility.png",
     "speed": "accuracy_vs_speed.png",
     "curves": "cnn_training_curves.png",
     "kinds": "per_kind_f1.png",
@@ -222,6 +223,8 @@ def write_report(out_dir, metrics: dict, tables: dict, cnn_history: list | None 
         made["snr"] = plot_breakdown(metrics, "snr_db", "accuracy", "accuracy", out_dir / PLOTS["snr"])
         made["width"] = plot_breakdown(metrics, "defect_width", "recall_faulty", "fault recall",
                                        out_dir / PLOTS["width"])
+        made["visibility"] = plot_breakdown(metrics, "fault_visibility", "recall_faulty", "fault recall",
+                                            out_dir / PLOTS["visibility"])
         made["speed"] = plot_breakdown(metrics, "rpm", "accuracy", "accuracy", out_dir / PLOTS["speed"])
     if cnn_history:
         made["curves"] = plot_curves(cnn_history, out_dir / PLOTS["curves"])
@@ -279,7 +282,8 @@ def write_report(out_dir, metrics: dict, tables: dict, cnn_history: list | None 
         L.append("")
     for col, key, title in (("snr_db", "accuracy", "Accuracy by SNR"),
                             ("rpm", "accuracy", "Accuracy by speed"),
-                            ("defect_width", "recall_faulty", "Fault recall (right class) by defect width")):
+                            ("defect_width", "recall_faulty", "Fault recall (right class) by defect width"),
+                            ("fault_visibility", "recall_faulty", "Fault recall (right class) by fault visibility")):
         rows = {n: m["test"]["breakdowns"].get(col) for n, m in metrics["models"].items()}
         rows = {n: b for n, b in rows.items() if b and b["bins"]}
         if not rows:
@@ -295,7 +299,7 @@ def write_report(out_dir, metrics: dict, tables: dict, cnn_history: list | None 
                 bb = rows[n]["bins"][k] if k < len(rows[n]["bins"]) else {}
                 vals.append(_fmt(bb.get(key)))
             L.append(f"| {b['bin']} | {b['n']} | " + " | ".join(vals) + " |")
-        if col == "defect_width":
+        if col in ("defect_width", "fault_visibility"):
             L.append("| all faulty | " + str(first["overall"]["n_faulty"]) + " | "
                      + " | ".join(_fmt(rows[n]["overall"]["recall_faulty"]) for n in rows) + " |")
             L.append("| healthy (specificity) | " + str(first["overall"]["n_healthy"]) + " | "
@@ -310,7 +314,8 @@ def write_report(out_dir, metrics: dict, tables: dict, cnn_history: list | None 
     L.append("## Plots")
     L.append("")
     titles = {"confusion": "Confusion matrices", "roc": "ROC curves", "snr": "Accuracy vs SNR",
-              "width": "Fault recall vs defect width", "speed": "Accuracy vs speed",
+              "width": "Fault recall vs defect width", "visibility": "Fault recall vs fault visibility",
+              "speed": "Accuracy vs speed",
               "curves": "CNN training curves", "kinds": "F1 per fault kind"}
     for key, path in made.items():
         if path is not None:

@@ -160,3 +160,21 @@ def test_multi_label_flag_forces_or_disables(ml_dataset, tmp_path, capsys):
     m = train(d, model="logreg", out_dir=tmp_path / "forced", multi_label=True, progress=False)
     assert m["mode"] == "multilabel" and m["fault_kinds"] == KINDS
     assert m["models"]["logreg"]["test"]["recording"]["confusion_columns"][-1] == "other"
+
+
+def test_breakdowns_by_visibility_use_faulty_recordings_only():
+    from models.metrics import breakdowns, per_recording
+
+    rng = np.random.default_rng(1)
+    y = np.repeat([0, 1, 2, 3], 10)
+    P = np.clip(multi_hot(y, CLASSES, KINDS) * 0.8 + rng.uniform(0, 0.3, (40, 2)), 0, 1)
+    meta = pd.DataFrame({"recording_id": [f"r{i}" for i in range(40)],
+                         "fault_visibility": np.where(y == 0, np.nan, rng.uniform(0, 1, 40)),
+                         "snr_db": rng.uniform(0, 30, 40)})
+    rec = per_recording(meta["recording_id"], y, P, meta, CLASSES, KINDS)
+    assert rec["prediction"].tolist() == decode(P > 0.5, KINDS).tolist()
+    br, edges = breakdowns(rec, None, CLASSES, KINDS)
+    vis = br["fault_visibility"]
+    assert sum(b["n"] for b in vis["bins"]) == 30 and vis["overall"]["n_faulty"] == 30
+    assert all("recall_faulty" in b for b in vis["bins"])
+    assert all("subset_accuracy" in b and "hamming_loss" in b for b in br["snr_db"]["bins"])
