@@ -178,3 +178,17 @@ def test_breakdowns_by_visibility_use_faulty_recordings_only():
     assert sum(b["n"] for b in vis["bins"]) == 30 and vis["overall"]["n_faulty"] == 30
     assert all("recall_faulty" in b for b in vis["bins"])
     assert all("subset_accuracy" in b and "hamming_loss" in b for b in br["snr_db"]["bins"])
+
+
+def test_combined_recipe_declares_a_multilabel_task_and_readme_stays_small():
+    from pathlib import Path
+
+    from faultgen.dataset.recipe import Recipe
+
+    root = Path(__file__).resolve().parent.parent
+    r = Recipe.load(root / "datasets" / "combined.toml")
+    assert r.classes == CLASSES and r.fault_kinds == KINDS == list(fault_kinds(r.classes))
+    assert resolve_mode(r.classes) == "multilabel"
+    assert [r.multi_hot(c) for c in CLASSES] == kind_matrix(CLASSES, KINDS).tolist()
+    assert r.dataset["recordings"] <= 400 and r.dataset["duration"] <= 0.5  # generation stays ~1 min
+    assert (root / "README.md").stat().st_size <= 8192
