@@ -14,6 +14,9 @@ Public API
   but for its thresholds), :func:`models.baselines.make_pipeline` (``logreg``, ``forest``,
   ``gboost`` feature pipelines).
 
+A dataset whose classes include a combined fault (``inner+outer``) is trained multi-label: one
+probability per fault kind (:mod:`models.classes`).
+
 Model names: ``cnn``, ``logreg``, ``forest``, ``gboost``, ``envelope`` (the classical diagnoser)
 (:data:`MODEL_NAMES`).  Loading model folders: :data:`models.artifacts.TRUST_NOTE`.
 """

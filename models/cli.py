@@ -107,7 +107,8 @@ def register(sub):
         "evaluate", help="metrics (JSON) of a trained model on one split of a dataset", formatter_class=fmt,
         description="Confusion matrix, per-class recall, accuracy, balanced accuracy and macro-F1 (binary:\n"
                     "also ROC AUC) per window and per recording (mean window probability), with SNR / speed /\n"
-                    "defect-width breakdowns.\n\n"
+                    "defect-width / visibility breakdowns. Multi-label models: also per-kind precision,\n"
+                    "recall, F1, subset accuracy and Hamming loss (confusion matrix over the decoded classes).\n\n"
                     + TRUST)
     s.add_argument("--model", required=True, metavar="runs/NAME/MODEL", help="a model folder written by train")
     s.add_argument("--data", required=True, metavar="DIR", help="dataset folder")
