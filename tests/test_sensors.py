@@ -180,3 +180,81 @@ def test_background_parameters_reach_the_accel_channel():
                            background_low_cut=2000.0)).channels["accel"]
     _, p2 = ssig.welch(a2, fs=20000.0, nperseg=4000)
     assert p2[(f > 50) & (f < 1500)].sum() < 0.02 * p2.sum()
+
+
+def test_fault_elsewhere_rate_avoids_the_bearings_lines():
+    """elsewhere_order: log-uniform in ELSEWHERE_ORDERS, never within ELSEWHERE_GAP of h x o or o / h."""
+    rng = np.random.default_rng(1)
+    avoid = (1.0, 0.398, 2.357, 4.714, 3.585, 5.415)  # 6205: shaft, FTF, BSF, 2 BSF, BPFO, BPFI
+    lines = [h * o for o in avoid for h in (1, 2, 3)] + [o / h for o in avoid for h in (2, 3)]
+    r = np.array([sensors.elsewhere_order(rng, avoid) for _ in range(2000)])
+    lo, hi = sensors.ELSEWHERE_ORDERS
+    assert np.all((r >= lo) & (r <= hi))
+    gap = np.min(np.abs(r[:, None] - np.array(lines)[None, :]) / np.array(lines)[None, :], axis=1)
+    assert gap.min() > sensors.ELSEWHERE_GAP
+    # without lines to avoid the draw is log-uniform: half of the draws below the geometric midpoint
+    free = np.array([sensors.elsewhere_order(rng) for _ in range(4000)])
+    assert abs(np.mean(free < math.sqrt(lo * hi)) - 0.5) < 0.03
+
+
+def test_fault_elsewhere_is_a_periodic_impact_train_at_its_rate():
+    """periodic_impacts: unit RMS, and its squared envelope has its strongest line at the rate."""
+    from faultgen.analysis.features import envelope_spectrum
+
+    fs, rate = 20000.0, 73.0
+    x = sensors.periodic_impacts(int(2 * fs), fs, rate, np.random.default_rng(4))
+    assert np.std(x) == pytest.approx(1.0, rel=1e-9)
+    f, ses = envelope_spectrum(x, fs)
+    band = (f > 20) & (f < 1.5 * rate)
+    assert f[band][np.argmax(ses[0, band])] == pytest.approx(rate, abs=1.0)
+
+
+def test_fault_elsewhere_reaches_accel_and_keeps_the_label():
+    """background_periodic_share > 0 adds impulsive power at a non-bearing rate; the recording stays
+    healthy, and share 0 leaves the channel bit-identical (its draws come last)."""
+    base = dict(bearing="6205-2RS", rpm=1797.0, housing_mass=2.0, background_rms=1.0, fs=12000.0,
+                duration=0.3, seed=5)
+    r0 = simulate(Scenario(**base))
+    r00 = simulate(Scenario(**base, background_periodic_share=0.0))
+    r1 = simulate(Scenario(**base, background_periodic_share=0.8, background_periodic_order=7.7))
+    assert np.array_equal(r0.channels["accel"], r00.channels["accel"])
+    k0 = sensors_kurtosis(r0.channels["accel"])
+    k1 = sensors_kurtosis(r1.channels["accel"])
+    assert k1 > k0 + 1.0
+    assert r1.meta["fault"] == "healthy" and r1.meta["background_periodic_order"] == 7.7
+    with pytest.raises(ParameterError, match="background_periodic_share"):
+        Scenario(**base, background_periodic_share=1.5)
+
+
+def sensors_kurtosis(x):
+    c = np.asarray(x) - np.mean(x)
+    return float(np.mean(c ** 4) / np.mean(c ** 2) ** 2)
+
+
+def test_comb_jitter_keeps_the_line_power_and_smears_the_envelope_lines():
+    """shaft_comb(jitter): unit RMS either way, the same power near every order (the raw spectrum a
+    calibration fits), but the squared envelope loses its exact shaft-order lines."""
+    from faultgen.analysis.features import envelope_spectrum, peak_near
+
+    fs, fr, n = 12000.0, 30.0, 24000
+    exact = sensors.shaft_comb(n, fs, fr, np.random.default_rng(2))
+    again = sensors.shaft_comb(n, fs, fr, np.random.default_rng(2), jitter=0.0)
+    assert np.array_equal(exact, again)
+    ratios = {}
+    for jit in (0.0, 0.01):
+        x = sensors.shaft_comb(n, fs, fr, np.random.default_rng(3), jitter=jit)
+        assert np.std(x) == pytest.approx(1.0, rel=1e-9)
+        f, ses = envelope_spectrum(x, fs, band=(2000.0, 4000.0))
+        ref = (f > 10) & (f < 200)
+        ratios[jit] = float(peak_near(f, ses, fr)[0] / np.median(ses[0, ref]))
+        # raw spectrum: between orders 6 and 12 the power stays within +-1.5 % of the orders
+        # (well under half of the band): still a comb
+        X = np.abs(np.fft.rfft(x)) ** 2
+        fb = np.fft.rfftfreq(n, 1 / fs)
+        near = np.zeros_like(fb, bool)
+        for k in range(6, 13):
+            near |= np.abs(fb - k * fr) <= 0.015 * k * fr + 0.5
+        band = (fb >= 5.5 * fr) & (fb <= 12.5 * fr)
+        assert near[band].mean() < 0.4
+        assert X[near & band].sum() / X[band].sum() > 0.95
+    assert ratios[0.0] > 5 * ratios[0.01]
