@@ -4,7 +4,7 @@
 same ``faultgen`` commands a user would type (each step timed):
 
 * **zero-shot** — per task: ``faultgen generate RECIPE`` (faultgen data only), ``faultgen train
-  --model all --prewhiten --min-visibility 0.05`` (:data:`MIN_VISIBILITY`), ``faultgen sim2real-eval``;
+  --model all --prewhiten --min-visibility 0.05 --hop 1024`` (:data:`MIN_VISIBILITY`, :data:`HOP`), ``faultgen sim2real-eval``;
 * **calibrated** — ``faultgen import cwru 97.mat`` and ``faultgen calibrate`` on the healthy CWRU
   97 **only** (``--bearing 6205-2RS --rpm 1796 --fs 12000``), then per task a derived recipe
   (:func:`derived_recipe`: the base recipe plus ``[dataset] calibration = "rig_cwru97.toml"``),
@@ -46,6 +46,8 @@ REPORT = "report.md"
 #: ``faultgen train --min-visibility``: drop faulty training recordings whose spall loses < 5 % of the
 #: most loaded ball's load (statically invisible, docs/results.md#fault-visibility): their label is noise.
 MIN_VISIBILITY = 0.05
+#: ``faultgen train --hop``: a quarter of the recipes' 4096-sample window, 6-8 windows per 1 s recording
+HOP = 1024
 METRICS = "sim2real_metrics.json"
 
 
@@ -93,7 +95,7 @@ def _task(run: Runner, track, task, recipe: Path, out: Path, realdata: Path, job
         run(f"{track}/{task} generate", "generate", recipe, "--out", ds, "--jobs", jobs, "--overwrite", "--quiet")
     rdir = out / track / task
     run(f"{track}/{task} train", "train", "--data", ds, "--model", "all", "--prewhiten",
-        "--min-visibility", MIN_VISIBILITY, "--out", rdir, "--quiet")
+        "--min-visibility", MIN_VISIBILITY, "--hop", HOP, "--out", rdir, "--quiet")
     run(f"{track}/{task} evaluate", "sim2real-eval", "--run", rdir, "--realdata", realdata, "--data", ds,
         "--out", rdir / "real_eval", "--quiet")
     return {"recipe": str(recipe), "dataset": str(ds), "run": str(rdir),
