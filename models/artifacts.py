@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from faultgen.errors import FaultgenError
+from faultgen.errors import FaultgenError, ParameterError
 from faultgen.io.parquet import read_json
 
 from . import baselines
@@ -285,32 +285,60 @@ class DiagnoserModel(TrainedModel):
 
 
 # -- CNN -------------------------------------------------------------------------------------------
+#: Inputs of the CNN: ``raw`` — the window's samples; ``orders`` — its squared envelope spectrum on
+#: a shaft-order axis (:func:`faultgen.analysis.features.order_envelope_spectrum`, kurtogram band),
+#: which needs each window's rpm and no longer depends on speed, rate, gain or resonance.
+CNN_INPUTS = ("raw", "orders")
+
+
 class CNNModel(TrainedModel):
-    """:class:`models.cnn.CNNClassifier` on the raw windows of the spec's channel."""
+    """:class:`models.cnn.CNNClassifier` on the windows of the spec's channel (``cnn_input`` =
+    ``raw``) or on their shaft-order envelope spectra (``orders``, :data:`CNN_INPUTS`)."""
 
     kind = "cnn"
 
-    def __init__(self, name, spec, classes=DEFAULT_CLASSES, mode: str = MULTICLASS, **params):
+    def __init__(self, name, spec, classes=DEFAULT_CLASSES, mode: str = MULTICLASS, cnn_input: str = "raw",
+                 **params):
+        from faultgen.analysis.features import ORDER_BINS
+
         from .cnn import CNNClassifier
 
         super().__init__(name, spec, classes, mode)
+        if cnn_input not in CNN_INPUTS:
+            raise ParameterError("cnn_input", cnn_input, f"must be one of {', '.join(CNN_INPUTS)}")
+        self.cnn_input = cnn_input
         params = dict(params)
         if self.multilabel:
             params["label_names"] = list(self.kinds)
-        params.setdefault("window", spec.window)
-        if params["window"] != spec.window:
-            raise FaultgenError(f"CNN window {params['window']} differs from the data window {spec.window}")
+        length = spec.window if cnn_input == "raw" else ORDER_BINS
+        if cnn_input == "orders" and params.get("prewhiten"):
+            raise ParameterError("prewhiten", True, "applies to raw windows only (cnn_input 'orders' is "
+                                 "already independent of the transfer path)")
+        params.setdefault("window", length)
+        if params["window"] != length:
+            raise FaultgenError(f"CNN window {params['window']} differs from the input length {length}")
         self.clf = CNNClassifier(channels=1, **params)
+
+    def inputs(self, windows) -> np.ndarray:
+        """The network's input rows for ``windows`` (cached on the Windows object)."""
+        if self.cnn_input == "raw":
+            return windows.X
+        from faultgen.analysis.features import order_envelope_spectrum
+
+        key = ("order_envelope_spectrum",)
+        if key not in windows.cache:
+            windows.cache[key] = order_envelope_spectrum(windows.X, windows.fs, windows.rpm)
+        return windows.cache[key]
 
     def fit(self, train, val=None, **_):
         keep, y = self._check_train(train)
         Xv = yv = None
         if val is not None and len(val) > 0 and np.any(val.label >= 0):
             kv = val.label >= 0
-            Xv, yv = val.X[kv], self.targets(val, kv)
-        self.clf.fit(train.X[keep], y, Xv, yv)
+            Xv, yv = self.inputs(val)[kv], self.targets(val, kv)
+        self.clf.fit(self.inputs(train)[keep], y, Xv, yv)
         self.train_seconds = self.clf.fit_seconds_
-        self.info = {"params": self.clf.get_params(), "best_epoch": self.clf.best_epoch_,
+        self.info = {"params": self.clf.get_params(), "cnn_input": self.cnn_input, "best_epoch": self.clf.best_epoch_,
                      "epochs_run": len(self.clf.history_),
                      "early_stopping": "validation loss" if Xv is not None else "none (no validation split)"}
         return self
@@ -321,19 +349,27 @@ class CNNModel(TrainedModel):
 
     def predict_proba(self, windows) -> np.ndarray:
         self._check_windows(windows)
-        return reorder_columns(self.clf.predict_proba(windows.X), self.clf.classes_, self.outputs)
+        return reorder_columns(self.clf.predict_proba(self.inputs(windows)), self.clf.classes_, self.outputs)
 
     def save(self, directory) -> Path:
-        return self.clf.save(directory, extra=self.base_config())
+        return self.clf.save(directory, extra={**self.base_config(), "cnn_input": self.cnn_input})
 
     @classmethod
     def _load(cls, d: Path, cfg: dict) -> "CNNModel":
         from .cnn import CNNClassifier
 
+        from faultgen.analysis.features import ORDER_BINS
+
         clf = CNNClassifier.load(d)
         spec = WindowSpec.from_dict(cfg["spec"])
-        if clf.window_ != spec.window:
-            raise FaultgenError(f"{d / CONFIG_FILE}: CNN window {clf.window_} differs from spec window {spec.window}")
+        cnn_input = cfg.get("cnn_input", "raw")  # folders written before the option: raw windows
+        if cnn_input not in CNN_INPUTS:
+            raise FaultgenError(f"{d / CONFIG_FILE}: cnn_input = {cnn_input!r} is unknown: must be one of "
+                                f"{', '.join(CNN_INPUTS)}")
+        length = spec.window if cnn_input == "raw" else ORDER_BINS
+        if clf.window_ != length:
+            raise FaultgenError(f"{d / CONFIG_FILE}: CNN input length {clf.window_} differs from {length} "
+                                f"(cnn_input {cnn_input!r}, spec window {spec.window})")
         m = cls.__new__(cls)
         TrainedModel.__init__(m, cfg["name"], spec, cfg["classes"], cfg["mode"])
         outs = [str(c) for c in clf.classes_.tolist()]
@@ -343,6 +379,7 @@ class CNNModel(TrainedModel):
                                 f"({'multi-label' if clf.multilabel_ else 'multi-class'}) do not match mode "
                                 f"{m.mode!r} with {list(m.outputs)}")
         m.clf = clf
+        m.cnn_input = cnn_input
         m.info = cfg.get("info") or {}
         m.train_seconds = cfg.get("train_seconds")
         return m

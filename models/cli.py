@@ -9,7 +9,7 @@ import textwrap
 
 from faultgen.cli import int_at_least
 
-from .artifacts import TRUST_NOTE
+from .artifacts import CNN_INPUTS, TRUST_NOTE
 
 TRUST = textwrap.fill(TRUST_NOTE, 90)
 
@@ -20,7 +20,7 @@ def cmd_train(a):
     from .train import train
 
     m = train(a.data, model=a.model, out_dir=a.out, seed=a.seed, epochs=a.epochs, batch_size=a.batch_size,
-              lr=a.lr, patience=a.patience, prewhiten=a.prewhiten, min_visibility=a.min_visibility,
+              lr=a.lr, patience=a.patience, prewhiten=a.prewhiten, cnn_input=a.cnn_input, min_visibility=a.min_visibility,
               channel=a.channel, window=a.window, hop=a.hop, progress=not a.quiet, multi_label=a.multi_label)
     summary = {}
     for name, r in m["models"].items():
@@ -88,6 +88,10 @@ def register(sub):
                    help="CNN: epochs without validation-loss improvement before stopping (default 5)")
     s.add_argument("--prewhiten", action="store_true", default=None,
                    help="CNN: whiten each window's spectrum first (invariance to the transfer path; used by make sim2real)")
+    s.add_argument("--cnn-input", default=None, choices=CNN_INPUTS,
+                   help="CNN: 'raw' windows (default) or 'orders': each window's squared envelope spectrum on a "
+                        "shaft-order axis (kurtogram band; needs rpm; independent of speed, rate and transfer path; "
+                        "used by make sim2real)")
     s.add_argument("--min-visibility", type=float, default=None, metavar="FRACTION",
                    help="drop faulty train/validation recordings whose static fault visibility (share of the "
                         "ball load lost in the spall) is below this; the test split stays whole")

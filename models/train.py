@@ -119,11 +119,13 @@ def train(data_dir, model="all", out_dir="runs/default", seed: int = 0, epochs: 
           batch_size: int | None = None, lr: float | None = None, patience: int | None = None,
           channel: str | None = None, window: int | None = None, hop: int | None = None,
           fs: float | None = None, progress: bool = True, prewhiten: bool | None = None,
-          min_visibility: float | None = None, multi_label: bool | None = None) -> dict:
+          min_visibility: float | None = None, multi_label: bool | None = None,
+          cnn_input: str | None = None) -> dict:
     """Train ``model`` (``'all'`` or one of :data:`models.MODEL_NAMES`) on ``data_dir``.
 
     ``epochs``/``batch_size``/``lr``/``patience``/``prewhiten`` are CNN settings (defaults
-    :data:`CNN_DEFAULTS`; ``prewhiten`` whitens each window's spectrum before the network);
+    :data:`CNN_DEFAULTS`; ``prewhiten`` whitens each window's spectrum before the network;
+    ``cnn_input`` ``'raw'`` (default) or ``'orders'``, :data:`models.artifacts.CNN_INPUTS`);
     ``channel``/``window``/``hop``/``fs`` override :func:`resolve_spec`.  ``min_visibility`` drops
     faulty train/validation recordings whose static fault visibility is below it
     (:func:`models.data.drop_invisible`; the test split is kept whole).  ``multi_label``: None
@@ -188,7 +190,7 @@ def train(data_dir, model="all", out_dir="runs/default", seed: int = 0, epochs: 
 
     cnn_kw = dict(CNN_DEFAULTS)
     for k, v in (("epochs", epochs), ("batch_size", batch_size), ("lr", lr), ("patience", patience),
-                 ("prewhiten", prewhiten)):
+                 ("prewhiten", prewhiten), ("cnn_input", cnn_input)):
         if v is not None:
             cnn_kw[k] = v
     cnn_kw.update(seed=int(seed), progress=progress)

@@ -299,3 +299,54 @@ def feature_matrix(windows, fs: float, rpm, bpfo_order, n_harmonics: int = 5, ba
         cols["log10_rms"] = np.log10(np.maximum(t["rms"], tiny))
     names = list(cols)
     return np.column_stack([cols[c] for c in names]), names
+
+
+#: Order axis of :func:`order_envelope_spectrum`: bins of 0.025 shaft orders up to 25.6 orders
+#: (3 harmonics of the highest common characteristic order, BPFI ~ 5-8, plus sidebands).
+ORDER_BINS = 1024
+ORDER_STEP = 0.025
+
+
+def order_envelope_spectrum(windows, fs: float, rpm, n_bins: int = ORDER_BINS, step: float = ORDER_STEP,
+                            band: str = "kurtogram") -> np.ndarray:
+    """Machine-independent input: the squared envelope spectrum of each window on an axis of shaft
+    orders ``k * step`` (k = 0..n_bins-1), as log10 of its ratio to the median level between 0.5 and
+    ``n_bins * step`` orders.  A line at order o (BPFO/shaft, a fault elsewhere, ...) lands on bin
+    o/step whatever the speed, rate, gain or resonance.  ``band``: ``"kurtogram"`` — the window's
+    fast-kurtogram band (:func:`faultgen.analysis.kurtogram.fast_kurtogram`) among bands at least
+    ``n_bins * step`` orders wide, so its envelope carries every order of the axis; ``"full"`` — the
+    whole band.  Between the spectrum's own
+    bins values are linearly interpolated; above fs/2 they are the median (ratio 1).  ``rpm``
+    scalar or [n_windows].  Returns [n_windows, n_bins] float32."""
+    from faultgen.analysis.kurtogram import auto_nlevel, fast_kurtogram
+
+    w = _as_windows(windows)
+    n = w.shape[0]
+    fr = np.broadcast_to(np.asarray(rpm, dtype=float) / 60.0, (n,))
+    if np.any(~(fr > 0)):
+        raise ParameterError("rpm", rpm, "must be positive for every window")
+    if band not in ("kurtogram", "full"):
+        raise ParameterError("band", band, "must be 'kurtogram' or 'full'")
+    orders = np.arange(int(n_bins)) * float(step)
+    top = orders[-1] + step
+    out = np.empty((n, int(n_bins)), dtype=np.float32)
+    nlevel = auto_nlevel(w.shape[1])
+    for i in range(n):
+        x = w[i]
+        b = None
+        if band == "kurtogram":
+            min_bw = min(top * fr[i], 0.45 * fs)
+            nlev = max(0, min(nlevel, int(np.floor(np.log2(fs / 2 / min_bw))) + 1))
+            _, fc, bw = fast_kurtogram(x, fs, nlev, min_bandwidth_hz=min_bw)
+            lo, hi = fc - bw / 2, fc + bw / 2
+            b = (lo, hi) if (lo > 0 or hi < 0.99 * fs / 2) else None
+        freqs, spec = envelope_spectrum(x, fs, band=b)
+        o = freqs / fr[i]
+        ref = (o >= 0.5) & (o <= orders[-1])
+        bg = float(np.median(spec[0, ref])) if ref.any() else 0.0
+        if not bg > 0:
+            out[i] = 0.0
+            continue
+        v = np.interp(orders, o, spec[0], right=bg)
+        out[i] = np.log10(np.maximum(v, 1e-6 * bg) / bg)
+    return out
