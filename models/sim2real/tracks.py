@@ -4,8 +4,8 @@
 same ``faultgen`` commands a user would type (each step timed):
 
 * **zero-shot** — per task: ``faultgen generate RECIPE`` (faultgen data only), ``faultgen train
-  --model all --cnn-input orders --min-visibility 0.05 --hop 1024`` (:data:`CNN_INPUT`,
-  :data:`MIN_VISIBILITY`, :data:`HOP`), ``faultgen sim2real-eval``;
+  --model all --prewhiten --min-visibility 0.05 --hop 1024`` (:data:`MIN_VISIBILITY`,
+  :data:`HOP`; the CNN on pre-whitened raw windows, see docs/realdata.md for ``--cnn-input orders``), ``faultgen sim2real-eval``;
 * **calibrated** — ``faultgen import cwru 97.mat`` and ``faultgen calibrate`` on the healthy CWRU
   97 **only** (``--bearing 6205-2RS --rpm 1796 --fs 12000``), then per task a derived recipe
   (:func:`derived_recipe`: the base recipe plus ``[dataset] calibration = "rig_cwru97.toml"``),
@@ -49,9 +49,6 @@ REPORT = "report.md"
 MIN_VISIBILITY = 0.05
 #: ``faultgen train --hop``: a quarter of the recipes' 4096-sample window, 6-8 windows per 1 s recording
 HOP = 1024
-#: ``faultgen train --cnn-input``: the CNN reads each window's squared envelope spectrum on a
-#: shaft-order axis, so a fault elsewhere (another rate) and this bearing's lines differ for it too
-CNN_INPUT = "orders"
 METRICS = "sim2real_metrics.json"
 
 
@@ -98,7 +95,7 @@ def _task(run: Runner, track, task, recipe: Path, out: Path, realdata: Path, job
     if _stale(ds / "manifest.json", recipe, *deps):
         run(f"{track}/{task} generate", "generate", recipe, "--out", ds, "--jobs", jobs, "--overwrite", "--quiet")
     rdir = out / track / task
-    run(f"{track}/{task} train", "train", "--data", ds, "--model", "all", "--cnn-input", CNN_INPUT,
+    run(f"{track}/{task} train", "train", "--data", ds, "--model", "all", "--prewhiten",
         "--min-visibility", MIN_VISIBILITY, "--hop", HOP, "--out", rdir, "--quiet")
     run(f"{track}/{task} evaluate", "sim2real-eval", "--run", rdir, "--realdata", realdata, "--data", ds,
         "--out", rdir / "real_eval", "--quiet")
