@@ -90,6 +90,21 @@ def classification_metrics(y, p, threshold: float = THRESHOLD) -> dict:
     }
 
 
+def _per_class(cm, classes):
+    """Per-class recall / precision / F1 from a confusion matrix whose first ``len(classes)``
+    columns are those classes (rows = truth); plus the recalls of the classes present in the truth
+    and the F1s defined (classes in y_true or y_pred, as scikit-learn) for the macro averages."""
+    recall, precision, f1, present = {}, {}, {}, []
+    for k, c in enumerate(classes):
+        t, pp, tp = cm[k].sum(), cm[:, k].sum(), cm[k, k]
+        recall[c] = tp / t if t else None
+        precision[c] = tp / pp if pp else None
+        f1[c] = 2 * tp / (t + pp) if (t + pp) else None
+        if t:
+            present.append(c)
+    return recall, precision, f1, [recall[c] for c in present], [f1[c] for c in classes if f1[c] is not None]
+
+
 def multiclass_metrics(y, P, classes) -> dict:
     """Metrics of class probabilities ``P`` [n, K] (columns in ``classes`` order) against label
     indices ``y`` (see module doc).  Rows with ``y`` < 0 must be removed by the caller."""
@@ -101,17 +116,7 @@ def multiclass_metrics(y, P, classes) -> dict:
     cm = np.zeros((K, K), dtype=int)
     np.add.at(cm, (y, pred), 1)
     n = int(y.size)
-    recall, precision, f1 = {}, {}, {}
-    present = []
-    for k, c in enumerate(classes):
-        t, pp, tp = cm[k].sum(), cm[:, k].sum(), cm[k, k]
-        recall[c] = tp / t if t else None
-        precision[c] = tp / pp if pp else None
-        f1[c] = 2 * tp / (t + pp) if (t + pp) else None
-        if t:
-            present.append(c)
-    rec_vals = [recall[c] for c in present]
-    f1_vals = [f1[c] for c in classes if f1[c] is not None]  # classes in y_true or y_pred (as sklearn)
+    recall, precision, f1, rec_vals, f1_vals = _per_class(cm, classes)
     out = {"n": n, "classes": classes, "n_per_class": {c: int(cm[k].sum()) for k, c in enumerate(classes)},
            "accuracy": float(np.trace(cm) / n) if n else None,
            "balanced_accuracy": float(np.mean(rec_vals)) if rec_vals else None,
@@ -124,7 +129,7 @@ def multiclass_metrics(y, P, classes) -> dict:
                                       "n_outer", "n_healthy")})
     else:
         out["roc_auc"] = None
-        if len(present) == K:
+        if len(rec_vals) == K:  # every class present in the truth
             from sklearn.metrics import roc_auc_score
 
             Q = P / np.clip(P.sum(axis=1, keepdims=True), 1e-300, None)
@@ -172,16 +177,7 @@ def multilabel_metrics(y, P, classes, kinds) -> dict:
     K = len(classes)
     cm = np.zeros((K, len(cols)), dtype=int)
     np.add.at(cm, (y, pred), 1)
-    recall, precision, f1, present = {}, {}, {}, []
-    for k, c in enumerate(classes):
-        t, pp, tp = cm[k].sum(), cm[:, k].sum(), cm[k, k]
-        recall[c] = tp / t if t else None
-        precision[c] = tp / pp if pp else None
-        f1[c] = 2 * tp / (t + pp) if (t + pp) else None
-        if t:
-            present.append(c)
-    rec_vals = [recall[c] for c in present]
-    f1_vals = [f1[c] for c in classes if f1[c] is not None]
+    recall, precision, f1, rec_vals, f1_vals = _per_class(cm, classes)
     kf1 = [v for v in f1_k.values() if v is not None]
     kauc = [v for v in auc_k.values() if v is not None]
     exact = (T == H).all(axis=1)
