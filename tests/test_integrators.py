@@ -2,10 +2,12 @@
 import numpy as np
 import pytest
 
+from faultgen import core
+from faultgen.core import dynamics as dyn
 from faultgen.errors import SimulationError
-from faultgen.physics.reference import solve_reference
+from faultgen.physics.reference import NumpyModel, solve_reference
 from faultgen.physics.scenario import Scenario
-from faultgen.physics.simulate import build_system, defect_events, integrate, simulate
+from faultgen.physics.simulate import DISP_SCALE, DIVERGENCE_LIMIT, VEL_SCALE, build_system, defect_events, integrate, simulate
 
 FS_INT = 40000.0
 T = 0.02  # pointwise comparisons over short windows (see README: sensitivity)
@@ -24,7 +26,7 @@ def case(request):
     te = np.arange(n_out) / FS_INT
     y0 = np.concatenate([sysa.u0, np.zeros(sysa.n)])
     ref, _ = solve_reference(sysa, y0, te, events=defect_events(sysa, 0.0, te[-1]))
-    return sc, sysa, ref[sysa.out_dofs]
+    return sc, sysa, ref[sysa.out_dofs], ref
 
 
 def _rel_err(a, ref):
@@ -32,19 +34,19 @@ def _rel_err(a, ref):
 
 
 def test_dopri_tight_matches_dop853(case):
-    sc, sysa, ref = case
+    sc, sysa, ref, _ = case
     r = integrate(sysa, sc.replace(rtol=1e-9), t_start=0.0, t_stop=T, fs_int=FS_INT)
     assert _rel_err(r.disp, ref) < 1e-5
 
 
 def test_dopri_default_tolerance_matches_dop853(case):
-    sc, sysa, ref = case
+    sc, sysa, ref, _ = case
     r = integrate(sysa, sc, t_start=0.0, t_stop=T, fs_int=FS_INT)
     assert _rel_err(r.disp, ref) < 1e-3
 
 
 def test_rk4_1us_and_half_step(case):
-    sc, sysa, ref = case
+    sc, sysa, ref, _ = case
     r1 = integrate(sysa, sc.replace(integrator="rk4", dt=1e-6), t_start=0.0, t_stop=T, fs_int=FS_INT)
     r2 = integrate(sysa, sc.replace(integrator="rk4", dt=0.5e-6), t_start=0.0, t_stop=T, fs_int=FS_INT)
     assert _rel_err(r1.disp, ref) < 5e-3
@@ -53,13 +55,62 @@ def test_rk4_1us_and_half_step(case):
 
 
 def test_acceleration_is_derivative_of_displacement(case):
-    sc, sysa, _ = case
+    sc, sysa, _, _ = case
     r = integrate(sysa, sc.replace(rtol=1e-9), t_start=0.0, t_stop=T, fs_int=400000.0)
     h = 1 / 400000.0
     acc_fd = (r.disp[:, 2:] - 2 * r.disp[:, 1:-1] + r.disp[:, :-2]) / h ** 2
     err = np.abs(acc_fd - r.acc[:, 1:-1])
     # away from the discontinuities the second difference must agree
     assert np.median(err) < 1e-3 * np.ptp(r.acc)
+
+
+def _dopri(sysa, sc, mode, rtol=1e-6):
+    """integrate_dopri on the fixture's window with output mode ``mode`` (see core.dynamics EMIT_*)."""
+    n = sysa.n
+    n_out = int(round(T * FS_INT))
+    t_end = (n_out - 1) / FS_INT + 1e-12
+    atol = np.concatenate([np.full(n, rtol * DISP_SCALE), np.full(n, rtol * VEL_SCALE)])
+    y0 = np.concatenate([sysa.u0, np.zeros(n)])
+    disp, acc, status, _, _ = core.integrate_dopri(
+        y0, 0.0, t_end, 0.0, 1.0 / FS_INT, n_out, sysa.out_dofs, rtol, atol, 1e-6, 1e-4, 1e-13,
+        defect_events(sysa, 0.0, t_end), 50_000_000, DIVERGENCE_LIMIT, sysa.system(), mode)
+    assert status == 0
+    return disp, acc
+
+
+def test_dense_output_displacement_and_acceleration_match_dop853(case):
+    # acceleration from the output rows of the right-hand side at the continuous-extension state:
+    # as accurate (within the scatter of the integration error) as the full right-hand side at the
+    # cubic Hermite state (EMIT_HERMITE_RHS),
+    # displacement within 5e-5 of the range at rtol 1e-6; the reference acceleration is the
+    # independent numpy model's right-hand side at the DOP853 states
+    sc, sysa, ref, ref_full = case
+    model = NumpyModel(sysa)
+    te = np.arange(ref.shape[1]) / FS_INT
+    aref = np.array([model(t, ref_full[:, k])[sysa.n + sysa.out_dofs] for k, t in enumerate(te)]).T
+    d_new, a_new = _dopri(sysa, sc, dyn.EMIT_DENSE)
+    d_old, a_old = _dopri(sysa, sc, dyn.EMIT_HERMITE_RHS)
+    assert _rel_err(d_new, ref) < 5e-5
+    assert _rel_err(d_new, ref) <= 1.05 * _rel_err(d_old, ref)
+    assert _rel_err(a_new, aref) <= 1.25 * _rel_err(a_old, aref)  # both limited by the integration error
+    assert _rel_err(a_new, aref) < 1.5e-4
+    # the derivative of the continuous extension alone is much less accurate on acceleration
+    _, a_der = _dopri(sysa, sc, dyn.EMIT_DENSE_DERIVATIVE)
+    assert _rel_err(a_der, aref) > 3 * _rel_err(a_new, aref)
+
+
+def test_acceleration_rows_equal_full_rhs(case):
+    # the output DOFs' rows of the right-hand side, computed alone, are those of the full one
+    _, sysa, _, _ = case
+    sy = sysa.system()
+    rng = np.random.default_rng(0)
+    n = sysa.n
+    dy = np.empty(2 * n)
+    for _ in range(50):
+        y = np.concatenate([sysa.u0 + 2e-6 * rng.standard_normal(n), 1e-3 * rng.standard_normal(n)])
+        t = float(rng.uniform(0, 0.1))
+        core.rhs(t, t, y, dy, sy)
+        np.testing.assert_array_equal(dyn.acc_rows(t, t, y, sysa.out_dofs, sy), dy[n + sysa.out_dofs])
 
 
 def _bpfo_harmonics(x, fs, bpfo, k=5):

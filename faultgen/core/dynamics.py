@@ -402,6 +402,158 @@ def _emit(t0, h, y0, f0, y1, f1, t_flag, k, t_out0, dt_out, n_out, out_dofs, dis
     return k
 
 
+# Continuous extension of Dormand–Prince 5(4) (Shampine 1986; the P matrix of scipy's RK45):
+# y(t0 + th h) = y0 + h sum_i k_i sum_j P[i, j] th^(j+1), i over stages 1, 3, 4, 5, 6, 7 (b_2 = 0);
+# it is 4th order, matches y0 and y1 and their derivatives k1 and k7 (FSAL).
+_P1 = (1.0, -8048581381.0 / 2820520608.0, 8663915743.0 / 2820520608.0, -12715105075.0 / 11282082432.0)
+_P3 = (0.0, 131558114200.0 / 32700410799.0, -68118460800.0 / 10900136933.0, 87487479700.0 / 32700410799.0)
+_P4 = (0.0, -1754552775.0 / 470086768.0, 14199869525.0 / 1410260304.0, -10690763975.0 / 1880347072.0)
+_P5 = (0.0, 127303824393.0 / 49829197408.0, -318862633887.0 / 49829197408.0, 701980252875.0 / 199316789632.0)
+_P6 = (0.0, -282668133.0 / 205662961.0, 2019193451.0 / 616988883.0, -1453857185.0 / 822651844.0)
+_P7 = (0.0, 40617522.0 / 29380423.0, -110615467.0 / 29380423.0, 69997945.0 / 29380423.0)
+
+#: Output modes of :func:`integrate_dopri`: how displacement and acceleration are sampled.
+#: EMIT_DENSE (default): the state from the Dormand–Prince continuous extension; acceleration =
+#: the output DOFs' rows of the right-hand side at that state (:func:`_acc_rows`: forcing, those
+#: rows of the linear part, every bearing force), equal to the full right-hand side's rows.
+#: EMIT_HERMITE_RHS: cubic Hermite state between step ends, acceleration = one full right-hand
+#: side at the interpolated state per sample (the reference path).
+#: EMIT_DENSE_DERIVATIVE: acceleration = time derivative of the continuous extension's v rows, no
+#: right-hand side at all (cheapest; 10-20x less accurate on acceleration, see docs/validation.md).
+EMIT_DENSE, EMIT_HERMITE_RHS, EMIT_DENSE_DERIVATIVE = 0, 1, 2
+
+
+@njit(cache=True, inline='always')
+def _dense_w(th, p):
+    """sum_j p[j] th^(j+1) (weight of one stage in the continuous extension)."""
+    return th * (p[0] + th * (p[1] + th * (p[2] + th * p[3])))
+
+
+@njit(cache=True, inline='always')
+def _dense_dw(th, p):
+    """d/dth of :func:`_dense_w`."""
+    return p[0] + th * (2.0 * p[1] + th * (3.0 * p[2] + th * 4.0 * p[3]))
+
+
+@njit(cache=True)
+def _emit_dense(t0, h, y0, k1, k3, k4, k5, k6, k7, k, t_out0, dt_out, n_out, out_dofs, n, disp, acc):
+    """Write every output sample in (t0, t0+h] from the continuous extension: displacement from its
+    u rows, acceleration from the derivative of its v rows; returns next k."""
+    t1 = t0 + h
+    nch = out_dofs.shape[0]
+    while k < n_out:
+        tk = t_out0 + k * dt_out
+        if tk > t1 + 1e-12 * abs(t1):
+            break
+        th = (tk - t0) / h
+        if th < 0.0:
+            th = 0.0
+        w1 = _dense_w(th, _P1)
+        w3 = _dense_w(th, _P3)
+        w4 = _dense_w(th, _P4)
+        w5 = _dense_w(th, _P5)
+        w6 = _dense_w(th, _P6)
+        w7 = _dense_w(th, _P7)
+        d1 = _dense_dw(th, _P1)
+        d3 = _dense_dw(th, _P3)
+        d4 = _dense_dw(th, _P4)
+        d5 = _dense_dw(th, _P5)
+        d6 = _dense_dw(th, _P6)
+        d7 = _dense_dw(th, _P7)
+        for c in range(nch):
+            i = out_dofs[c]
+            disp[c, k] = y0[i] + h * (w1 * k1[i] + w3 * k3[i] + w4 * k4[i] + w5 * k5[i] + w6 * k6[i] + w7 * k7[i])
+            j = n + i
+            acc[c, k] = d1 * k1[j] + d3 * k3[j] + d4 * k4[j] + d5 * k5[j] + d6 * k6[j] + d7 * k7[j]
+        k += 1
+    return k
+
+
+@njit(cache=True, inline='always')
+def _acc_rows(t, t_flag, y, out_dofs, acc, k, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff,
+              bco, bso, defects):
+    """Rows ``n + out_dofs`` of :func:`_rhs` (the accelerations of the output DOFs) at state ``y``,
+    written to ``acc[:, k]``: the same operations in the same order as :func:`_rhs`, on those rows
+    only (every bearing force is still needed: M^-1 couples all DOFs)."""
+    if fm[0] == 0.0:
+        ph = t
+        sf = 1.0
+        ph_flag = t_flag
+        ct = math.cos(omega * t)
+        st = math.sin(omega * t)
+    else:
+        ph, sf = rotation_time(t, fm)
+        ph_flag = rotation_time(t_flag, fm)[0]
+        amp = sf * sf
+        ct = amp * math.cos(omega * ph)
+        st = amp * math.sin(omega * ph)
+    nch = out_dofs.shape[0]
+    for c in range(nch):
+        i = out_dofs[c]
+        a = a_static[i] + a_cos[i] * ct + a_sin[i] * st
+        for kk in range(2 * n):
+            a += ABT[kk, i] * y[kk]
+        acc[c, k] = a
+    for b in range(bearings.shape[0]):
+        fx, fy = _bearing_force(b, ph, ph_flag, sf, y, n, bearings, boff, bco, bso, defects)
+        br = bearings[b]
+        ix = br.ix
+        iy = br.iy
+        hx = br.hx
+        hy = br.hy
+        for c in range(nch):
+            i = out_dofs[c]
+            acc[c, k] += MinvT[ix, i] * fx + MinvT[iy, i] * fy
+        if hx >= 0:
+            for c in range(nch):
+                acc[c, k] -= MinvT[hx, out_dofs[c]] * fx
+        if hy >= 0:
+            for c in range(nch):
+                acc[c, k] -= MinvT[hy, out_dofs[c]] * fy
+
+
+@njit(cache=True)
+def acc_rows(t, t_flag, y, out_dofs, sy):
+    """The accelerations of ``out_dofs`` at state ``y`` (the rows of :func:`rhs`; for tests)."""
+    n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, bco, bso, defects = sy
+    acc = np.zeros((out_dofs.shape[0], 1))
+    _acc_rows(t, t_flag, y, out_dofs, acc, 0, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff,
+              bco, bso, defects)
+    return acc[:, 0]
+
+
+@njit(cache=True)
+def _emit_dense_rhs(t0, h, y0, k1, k3, k4, k5, k6, k7, t_flag, k, t_out0, dt_out, n_out, out_dofs, disp, acc,
+                    ytmp, sy):
+    """Write every output sample in (t0, t0+h]: state from the continuous extension, acceleration
+    from :func:`_acc_rows` at that state; returns next k."""
+    n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, bco, bso, defects = sy
+    m = 2 * n
+    t1 = t0 + h
+    nch = out_dofs.shape[0]
+    while k < n_out:
+        tk = t_out0 + k * dt_out
+        if tk > t1 + 1e-12 * abs(t1):
+            break
+        th = (tk - t0) / h
+        if th < 0.0:
+            th = 0.0
+        w1 = h * _dense_w(th, _P1)
+        w3 = h * _dense_w(th, _P3)
+        w4 = h * _dense_w(th, _P4)
+        w5 = h * _dense_w(th, _P5)
+        w6 = h * _dense_w(th, _P6)
+        w7 = h * _dense_w(th, _P7)
+        for i in range(m):
+            ytmp[i] = y0[i] + (w1 * k1[i] + w3 * k3[i] + w4 * k4[i] + w5 * k5[i] + w6 * k6[i] + w7 * k7[i])
+        for c in range(nch):
+            disp[c, k] = ytmp[out_dofs[c]]
+        _acc_rows(tk, t_flag, ytmp, out_dofs, acc, k, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings,
+                  boff, bco, bso, defects)
+        k += 1
+    return k
+
+
 @njit(cache=True)
 def _diverged(y, n, limit):
     for i in range(n):
@@ -489,7 +641,7 @@ _E1, _E3, _E4, _E5, _E6, _E7 = (71.0 / 57600.0, -71.0 / 16695.0, 71.0 / 1920.0,
 @njit(cache=True)
 def integrate_dopri(y0, t0, t_end, t_out0, dt_out, n_out, out_dofs, rtol, atol, h_init, h_max, h_min,
                     events, max_steps, div_limit,
-                    sy):
+                    sy, emit_mode=EMIT_DENSE):
     """Adaptive Dormand–Prince 5(4) with error control, FSAL, and steps clipped at ``events``.
 
     ``events`` (sorted) are the times at which the right-hand side is discontinuous (a ball
@@ -580,8 +732,15 @@ def integrate_dopri(y0, t0, t_end, t_out0, dt_out, n_out, out_dofs, rtol, atol, 
             t_new = t_target if hit_now else t + h
             if _diverged(y_new, n, div_limit):
                 return disp, acc, 1, accepted, rejected
-            k = _emit(t, t_new - t, y, k1, y_new, k7, tf, k, t_out0, dt_out, n_out, out_dofs, disp, acc,
-                      ytmp, ftmp, sy)
+            if emit_mode == EMIT_DENSE:
+                k = _emit_dense_rhs(t, t_new - t, y, k1, k3, k4, k5, k6, k7, tf, k, t_out0, dt_out, n_out, out_dofs,
+                                    disp, acc, ytmp, sy)
+            elif emit_mode == EMIT_DENSE_DERIVATIVE:
+                k = _emit_dense(t, t_new - t, y, k1, k3, k4, k5, k6, k7, k, t_out0, dt_out, n_out, out_dofs, n,
+                                disp, acc)
+            else:
+                k = _emit(t, t_new - t, y, k1, y_new, k7, tf, k, t_out0, dt_out, n_out, out_dofs, disp, acc,
+                          ytmp, ftmp, sy)
             accepted += 1
             h_used = t_new - t
             t = t_new
