@@ -113,6 +113,26 @@ def test_acceleration_rows_equal_full_rhs(case):
         np.testing.assert_array_equal(dyn.acc_rows(t, t, y, sysa.out_dofs, sy), dy[n + sysa.out_dofs])
 
 
+def test_padded_linear_part_equals_unpadded_and_numpy(case):
+    # the right-hand side with the zero-padded accumulator equals, bit for bit, the sweep over the
+    # n columns (rhs_unpadded), and the independent numpy model to rounding
+    _, sysa, _, _ = case
+    sy = sysa.system()
+    model = NumpyModel(sysa)
+    rng = np.random.default_rng(1)
+    n = sysa.n
+    dy, dy0 = np.empty(2 * n), np.empty(2 * n)
+    assert sy.ABT.shape == (2 * n, -(-n // dyn.PAD) * dyn.PAD) and not sy.ABT[:, n:].any()
+    for _ in range(50):
+        y = np.concatenate([sysa.u0 + 2e-6 * rng.standard_normal(n), 1e-3 * rng.standard_normal(n)])
+        t = float(rng.uniform(0, 0.1))
+        core.rhs(t, t, y, dy, sy)
+        dyn.rhs_unpadded(t, t, y, dy0, sy)
+        np.testing.assert_array_equal(dy, dy0)
+        ref = model(t, y)
+        assert np.max(np.abs(dy - ref)) <= 1e-12 * np.max(np.abs(ref))
+
+
 def _bpfo_harmonics(x, fs, bpfo, k=5):
     x = x - x.mean()
     f = np.fft.rfftfreq(x.size, 1 / fs)
