@@ -166,3 +166,14 @@ def test_divergence_is_a_clear_error():
     sc = Scenario(integrator="rk4", dt=5e-4, fs=1000.0, duration=0.05, settle_time=0.0)
     with pytest.raises(SimulationError, match="diverged"):
         simulate(sc)
+
+
+@pytest.mark.parametrize("keep", [("ay",), ("accel",), ("y", "accel")])
+def test_left_out_channels_leave_the_kept_ones_unchanged(keep):
+    sc = Scenario(fault="outer", duration=0.02, settle_time=0.01, snr_db=10.0, seed=7, housing_mass=1.0,
+                  sensor_frequency=8000.0)
+    full = simulate(sc)
+    part = simulate(sc, channels=keep)
+    assert set(part.channels) == set(keep)
+    for ch in keep:
+        np.testing.assert_array_equal(part.channels[ch], full.channels[ch])

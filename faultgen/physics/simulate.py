@@ -580,11 +580,13 @@ def static_visibility(sysa: SystemArrays, bearing: int = 1) -> float:
     return best
 
 
-def simulate(sc: Scenario, recording_id: str | None = None):
+def simulate(sc: Scenario, recording_id: str | None = None, channels=None):
     """Simulate one Scenario -> :class:`faultgen.physics.recording.Recording`.
 
     Channels x, y [m], ax, ay [m/s^2] of the test bearing's shaft station, and with a housing
     (``housing_mass > 0``) the accelerometer ``accel`` [m/s^2] through :mod:`faultgen.physics.sensors`.
+    ``channels`` (default: all) names the channels to compute; the others are left out without
+    changing the kept ones (the noise stream of a left-out shaft channel is drawn and dropped).
     """
     from faultgen.physics.recording import Recording, scenario_metadata
 
@@ -597,13 +599,15 @@ def simulate(sc: Scenario, recording_id: str | None = None):
     raw = integrate(sysa, sc, fs_int=fs_int)
     chans = {}
     rng = np.random.default_rng(np.random.SeedSequence([sc.seed, 0x5EED]))
-    for c, name in enumerate(raw.names[:2]):
-        chans[name] = decimate(raw.disp[c], q)
-    for c, name in enumerate(raw.names[:2]):
-        chans["a" + name] = decimate(raw.acc[c], q)
-    for name in list(chans):
-        chans[name] = add_noise(chans[name], sc.snr_db, rng)
-    if "yh" in raw.names:
+    shaft = [(name, raw.disp, c) for c, name in enumerate(raw.names[:2])]
+    shaft += [("a" + name, raw.acc, c) for c, name in enumerate(raw.names[:2])]
+    n_dec = -(-raw.disp.shape[1] // q)  # samples after decimation (resample_poly: ceil(n / q))
+    for name, src, c in shaft:
+        if channels is None or name in channels:
+            chans[name] = add_noise(decimate(src[c], q), sc.snr_db, rng)
+        elif sc.snr_db is not None:
+            rng.standard_normal(n_dec)  # keep the noise of the following channels
+    if "yh" in raw.names and (channels is None or "accel" in channels):
         a = raw.acc[raw.names.index("yh")]
         a = sc.accel_gain * (a - a.mean())
         rng_m = np.random.default_rng(np.random.SeedSequence([sc.seed, 0xACC]))
