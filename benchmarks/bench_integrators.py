@@ -1,11 +1,15 @@
 """Integrator speed and accuracy, side by side, on the `paper` rig at 1500 rpm with a defect.
 
-    make bench            (or: .venv/bin/python benchmarks/bench_integrators.py [--sim 0.2])
+    make bench            (or: .venv/bin/python benchmarks/bench_integrators.py [--sim 0.2] [--baseline 77a5289])
 
-Times wall seconds per simulated second for: the numba adaptive Dormand–Prince 5(4), the numba
-RK4 at 1 us, and scipy solve_ivp RK45 (rtol 1e-6) on the plain-numpy implementation of the same
-equations; accuracy of each against solve_ivp DOP853 at rtol 1e-10 on the same window; the
-ratios; start-up (first call compiling vs cached) and peak memory for a 10 s recording.
+Times wall seconds per simulated second for: the numba adaptive Dormand–Prince 5(4) (output from
+its continuous extension, and with the previous output path, cubic Hermite state + one full
+right-hand side per sample), the numba RK4 at 1 us, and scipy solve_ivp RK45 (rtol 1e-6) on the
+plain-numpy implementation of the same equations; accuracy of displacement and acceleration of
+each against solve_ivp DOP853 at rtol 1e-10 on the same window; the ratios (goal: the core >= 250x
+solve_ivp RK45); the core of this tree against the baseline commit's, alternating subprocesses
+(paper rig and sim2real recordings); start-up (first call compiling vs cached) and peak memory
+for a 10 s recording.
 """
 from __future__ import annotations
 
@@ -19,7 +23,8 @@ import time
 
 import numpy as np
 
-from faultgen.physics.reference import solve_reference
+from faultgen import core
+from faultgen.physics.reference import NumpyModel, solve_reference
 from faultgen.physics.scenario import Scenario
 from faultgen.physics.simulate import DISP_SCALE, VEL_SCALE, build_system, defect_events, integrate
 
@@ -56,6 +61,7 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--sim", type=float, default=0.2, help="simulated seconds per timing")
     p.add_argument("--skip-startup", action="store_true")
+    p.add_argument("--baseline", default=None, help="commit to compare the core with (default: baseline.DEFAULT_BASELINE; 'none' skips)")
     a = p.parse_args(argv)
     T = a.sim
     sc = Scenario(fault="outer", settle_time=0.0, duration=T)
@@ -68,33 +74,57 @@ def main(argv=None):
     integrate(sysa, sc.replace(duration=0.01), t_start=0, t_stop=0.01, fs_int=fs_int)  # warm-up / compile
     integrate(sysa, sc.replace(integrator="rk4", duration=0.01), t_start=0, t_stop=0.01, fs_int=fs_int)
 
-    t_ref, (ref, nfev_ref) = timed(lambda: solve_reference(sysa, y0, te, events=ev))
-    ref = ref[sysa.out_dofs]
+    t_ref, (ref_full, nfev_ref) = timed(lambda: solve_reference(sysa, y0, te, events=ev))
+    ref = ref_full[sysa.out_dofs]
     scale = np.ptp(ref, axis=1, keepdims=True)
+    model = NumpyModel(sysa)  # reference acceleration: the numpy right-hand side at the DOP853 states
+    aref = np.array([model(t, ref_full[:, k])[sysa.n + sysa.out_dofs] for k, t in enumerate(te)]).T
+    ascale = np.ptp(aref, axis=1, keepdims=True)
 
     def err(d):
         return float(np.max(np.abs(d - ref) / scale))
 
+    def aerr(a):
+        return float(np.max(np.abs(a - aref) / ascale))
+
     rows = []
-    for name, scx in [("numba dopri5(4) rtol 1e-6", sc), ("numba dopri5(4) rtol 1e-7", sc.replace(rtol=1e-7)),
-                      ("numba rk4 dt 1us", sc.replace(integrator="rk4", dt=1e-6))]:
-        t, r = timed(lambda: integrate(sysa, scx, t_start=0.0, t_stop=T, fs_int=fs_int), repeat=3)
-        rows.append({"method": name, "wall_per_sim_s": t / T, "max_rel_err": err(r.disp), "steps": int(r.steps)})
+    for name, scx, mode in [("numba dopri5(4) rtol 1e-6", sc, core.EMIT_DENSE),
+                            ("  same, previous output (Hermite + full RHS)", sc, core.EMIT_HERMITE_RHS),
+                            ("numba dopri5(4) rtol 1e-7", sc.replace(rtol=1e-7), core.EMIT_DENSE),
+                            ("numba rk4 dt 1us", sc.replace(integrator="rk4", dt=1e-6), core.EMIT_DENSE)]:
+        t, r = timed(lambda: integrate(sysa, scx, t_start=0.0, t_stop=T, fs_int=fs_int, emit_mode=mode), repeat=3)
+        rows.append({"method": name.strip(), "wall_per_sim_s": t / T, "max_rel_err": err(r.disp),
+                     "max_rel_err_acc": aerr(r.acc), "steps": int(r.steps)})
     for rtol in (1e-6,):
         # same error scales as the numba integrator: atol = rtol * (10 um, 10 mm/s)
         atol = np.concatenate([np.full(sysa.n, rtol * DISP_SCALE), np.full(sysa.n, rtol * VEL_SCALE)])
         t, (yy, nfev) = timed(lambda: solve_reference(sysa, y0, te, method="RK45", rtol=rtol, atol=atol, events=ev))
+        acc = np.array([model(t, yy[:, k])[sysa.n + sysa.out_dofs] for k, t in enumerate(te)]).T
         rows.append({"method": f"scipy solve_ivp RK45 rtol {rtol:g} (numpy RHS)", "wall_per_sim_s": t / T,
-                     "max_rel_err": err(yy[sysa.out_dofs]), "steps": int(nfev // 6)})
+                     "max_rel_err": err(yy[sysa.out_dofs]), "max_rel_err_acc": aerr(acc), "steps": int(nfev // 6)})
     scipy_t = rows[-1]["wall_per_sim_s"]
-    print(f"paper rig, 1500 rpm, outer-race spall 1 mm x 0.2 mm, {T:g} s simulated; reference: solve_ivp "
-          f"DOP853 rtol 1e-10 ({t_ref / T:.1f} wall-s per sim-s)")
-    print(f"{'method':48s} {'wall-s/sim-s':>12s} {'max rel err':>12s} {'steps':>9s} {'speed-up vs scipy':>18s}")
+    print(f"paper rig, 1500 rpm, outer-race spall 1 mm x 0.2 mm, {T:g} s simulated, output at 40 kHz; reference: "
+          f"solve_ivp DOP853 rtol 1e-10 ({t_ref / T:.1f} wall-s per sim-s)")
+    print(f"{'method':48s} {'wall-s/sim-s':>12s} {'err disp':>9s} {'err acc':>9s} {'steps':>7s} {'vs scipy':>9s}")
     for r in rows:
         r["speedup_vs_scipy_rk45"] = scipy_t / r["wall_per_sim_s"]
-        print(f"{r['method']:48s} {r['wall_per_sim_s']:12.4f} {r['max_rel_err']:12.2e} {r['steps']:9d} "
-              f"{r['speedup_vs_scipy_rk45']:17.0f}x")
+        print(f"{r['method']:48s} {r['wall_per_sim_s']:12.4f} {r['max_rel_err']:9.2e} {r['max_rel_err_acc']:9.2e} "
+              f"{r['steps']:7d} {r['speedup_vs_scipy_rk45']:8.0f}x")
+    print(f"output sampling: continuous extension vs Hermite + full RHS {rows[1]['wall_per_sim_s'] / rows[0]['wall_per_sim_s']:.2f}x faster")
+    print(f"GOAL core >= 250x solve_ivp RK45 at equal accuracy: {rows[0]['speedup_vs_scipy_rk45']:.0f}x "
+          f"({'met' if rows[0]['speedup_vs_scipy_rk45'] >= 250 else 'not met'})")
     out = {"sim_seconds": T, "rows": rows}
+    if a.baseline != "none":
+        import baseline as bl
+
+        commit = a.baseline or bl.DEFAULT_BASELINE
+        trees = {"baseline": bl.checkout(commit), "this tree": bl.ROOT}
+        for label, args in [("paper rig, 40 kHz", (T,)), ("sim2real recordings 0-5, own rates", (T, "sim2real", 6))]:
+            res = bl.best_of(trees, "_core_timing.py", args, 3, "wall_per_sim_s")
+            b, c = res["baseline"]["wall_per_sim_s"], res["this tree"]["wall_per_sim_s"]
+            print(f"core, {label}: baseline {commit} {b:.4f} wall-s per sim-s, this tree {c:.4f}: {b / c:.2f}x "
+                  f"(alternating subprocesses, best of 3)")
+            out.setdefault("vs_baseline", {})[label] = {"commit": commit, "baseline": b, "this_tree": c, "ratio": b / c}
     if not a.skip_startup:
         env = dict(os.environ)
         with tempfile.TemporaryDirectory() as cache:

@@ -5,6 +5,7 @@ Nothing here knows dataclasses, files or the CLI; :mod:`faultgen.physics.simulat
 """
 from faultgen.core.dynamics import (  # noqa: F401
     BEARING_DTYPE, DEFECT_BALL, DEFECT_DTYPE, DEFECT_INNER, DEFECT_NONE, DEFECT_OUTER,
-    PROFILE_GEOMETRIC, PROFILE_RECTANGULAR, STATUS_MESSAGES, System,
+    EMIT_DENSE, EMIT_DENSE_DERIVATIVE, EMIT_HERMITE_RHS, PROFILE_GEOMETRIC, PROFILE_RECTANGULAR, STATUS_MESSAGES,
+    System,
     bearing_force, integrate_dopri, integrate_rk4, make_system, rhs, rotation_time,
 )

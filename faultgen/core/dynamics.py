@@ -264,6 +264,8 @@ def _bearing_force(b, t, t_flag, sf, y, n, bearings, boff, bco, bso, defects):
         cj = cc * co - sc * so
         sj = sc * co + cc * so
         d = rx * cj + ry * sj - cr
+        if d <= 0.0:
+            continue  # no contact: a defect only deepens the gap (every drop is >= 0)
         for di in range(d_start, d_stop):
             de = defects[di]
             kind = de.kind

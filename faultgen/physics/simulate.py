@@ -502,11 +502,12 @@ class RawResponse:
 
 
 def integrate(sysa: SystemArrays, sc: Scenario, t_start=None, t_stop=None, fs_int=None,
-              y0=None) -> RawResponse:
+              y0=None, emit_mode=core.EMIT_DENSE) -> RawResponse:
     """Integrate from the static equilibrium (or ``y0``) and sample on a uniform grid.
 
     Samples are taken from ``t_start`` (default: settle time) to ``t_stop`` at ``fs_int``
-    (default OVERSAMPLE x fs).
+    (default OVERSAMPLE x fs); ``emit_mode``: how the adaptive integrator samples
+    (:data:`faultgen.core.EMIT_DENSE` and the others of :mod:`faultgen.core.dynamics`).
     """
     n = sysa.n
     t_start = sc.settle_time if t_start is None else t_start
@@ -527,7 +528,7 @@ def integrate(sysa: SystemArrays, sc: Scenario, t_start=None, t_stop=None, fs_in
         events = defect_events(sysa, 0.0, t_end)
         disp, acc, status, steps, rejected = core.integrate_dopri(
             y0, 0.0, t_end, t_start, dt_out, n_out, sysa.out_dofs, sc.rtol, atol, 1e-6, 1e-4, 1e-13,
-            events, 50_000_000, DIVERGENCE_LIMIT, sysa.system())
+            events, 50_000_000, DIVERGENCE_LIMIT, sysa.system(), emit_mode)
     if status != 0:
         raise SimulationError(f"integration failed ({sc.integrator}, rpm={sc.rpm}): {core.STATUS_MESSAGES[status]}")
     return RawResponse(t_start, fs_int, disp, acc, sysa.out_names, steps, rejected)

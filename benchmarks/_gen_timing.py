@@ -1,0 +1,27 @@
+"""Worker of bench_generate.py: ``generate`` of the first N recordings of a recipe with J jobs on the
+tree first on PYTHONPATH (fresh output folder, no card); prints one JSON line with the wall time,
+simulated seconds per wall second and the shard checksums.
+
+    _gen_timing.py RECIPE N JOBS
+"""
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import faultgen
+from faultgen.dataset.generate import generate
+from faultgen.dataset.recipe import Recipe
+
+recipe_name, n, jobs = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+recipe = Recipe.load(Path(faultgen.__file__).resolve().parents[1] / "datasets" / f"{recipe_name}.toml")
+recipe = recipe.with_overrides(recordings=n)
+with tempfile.TemporaryDirectory() as d:
+    t0 = time.perf_counter()
+    m = generate(recipe, Path(d) / "out", jobs=jobs, progress=False, make_card=False, log=lambda msg: None)
+    wall = time.perf_counter() - t0
+g = m["generation"]
+print(json.dumps({"wall_s": wall, "simulated_s": g["simulated_s"], "sim_s_per_wall_s": g["simulated_s"] / wall,
+                  "fraction_outside_simulation": g["fraction_outside_simulation"],
+                  "sha256": {s["file"]: s["sha256"] for s in m["shards"]}}))
