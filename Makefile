@@ -21,9 +21,12 @@ $(STAMP): pyproject.toml requirements.lock
 test: $(STAMP)
 	$(PY) -m pytest -q tests
 
+# prints the goal ratios: core vs solve_ivp RK45, this tree vs the baseline commit (core and
+# end-to-end sim2real generation), 1 vs 2 jobs, and the output change vs the baseline
 bench: $(STAMP)
 	$(PY) benchmarks/bench_integrators.py
 	$(PY) benchmarks/bench_generate.py
+	$(PY) benchmarks/output_change.py
 
 figures: $(STAMP)
 	$(PY) -m faultgen.physics.figures --out figures

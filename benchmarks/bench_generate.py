@@ -49,6 +49,8 @@ def main(argv=None):
         r2 = bl.run(bl.ROOT, "_gen_timing.py", "sim2real", a.scaling, 2)
         print(f"GOAL scaling, sim2real {a.scaling} recordings: 1 job {r1['wall_s']:.1f} s, 2 jobs {r2['wall_s']:.1f} s: "
               f"{r1['wall_s'] / r2['wall_s']:.2f}x (goal 1.8x); same bytes: {r1['sha256'] == r2['sha256']}")
+    if not a.recordings:
+        return
     recipe = Recipe.load(Path(__file__).resolve().parents[1] / "datasets" / "default.toml").with_overrides(
         recordings=a.recordings)
     tmp = Path(tempfile.mkdtemp())

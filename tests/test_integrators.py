@@ -110,7 +110,8 @@ def test_acceleration_rows_equal_full_rhs(case):
         y = np.concatenate([sysa.u0 + 2e-6 * rng.standard_normal(n), 1e-3 * rng.standard_normal(n)])
         t = float(rng.uniform(0, 0.1))
         core.rhs(t, t, y, dy, sy)
-        np.testing.assert_array_equal(dyn.acc_rows(t, t, y, sysa.out_dofs, sy), dy[n + sysa.out_dofs])
+        for dofs in (sysa.out_dofs, sysa.out_dofs[-1:]):  # with a housing: the housing alone skips a bearing
+            np.testing.assert_array_equal(dyn.acc_rows(t, t, y, dofs, sy), dy[n + dofs])
 
 
 def test_padded_linear_part_equals_unpadded_and_numpy(case):
@@ -168,7 +169,16 @@ def test_divergence_is_a_clear_error():
         simulate(sc)
 
 
-@pytest.mark.parametrize("keep", [("ay",), ("accel",), ("y", "accel")])
+def test_bearings_needed_by_the_housing_accelerometer():
+    sysa = build_system(Scenario(fault="outer", housing_mass=1.0))
+    sy = sysa.system()
+    yh = sysa.out_dofs[sysa.out_names.index("yh")]
+    # the support bearing acts on the rotor only; the housing's row of M^-1 is zero there
+    assert list(dyn._bearings_needed(np.array([yh]), sy.bearings, sy.MinvT)) == [False, True]
+    assert list(dyn._bearings_needed(sysa.out_dofs, sy.bearings, sy.MinvT)) == [True, True]
+
+
+@pytest.mark.parametrize("keep", [("ay",), ("accel",), ("y", "accel"), ("x", "ay")])
 def test_left_out_channels_leave_the_kept_ones_unchanged(keep):
     sc = Scenario(fault="outer", duration=0.02, settle_time=0.01, snr_db=10.0, seed=7, housing_mass=1.0,
                   sensor_frequency=8000.0)

@@ -7,5 +7,5 @@ from faultgen.core.dynamics import (  # noqa: F401
     BEARING_DTYPE, DEFECT_BALL, DEFECT_DTYPE, DEFECT_INNER, DEFECT_NONE, DEFECT_OUTER,
     EMIT_DENSE, EMIT_DENSE_DERIVATIVE, EMIT_HERMITE_RHS, PROFILE_GEOMETRIC, PROFILE_RECTANGULAR, STATUS_MESSAGES,
     System,
-    bearing_force, integrate_dopri, integrate_rk4, make_system, rhs, rotation_time,
+    bearing_force, integrate_dopri, integrate_rk4, make_system, rhs, rotation_time, static_jacobian, static_residual,
 )

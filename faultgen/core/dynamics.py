@@ -544,10 +544,11 @@ def _emit_dense(t0, h, y0, k1, k3, k4, k5, k6, k7, k, t_out0, dt_out, n_out, out
 
 @njit(cache=True, inline='always')
 def _acc_rows(t, t_flag, y, out_dofs, acc, k, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff,
-              bco, bso, defects):
+              bco, bso, defects, need):
     """Rows ``n + out_dofs`` of :func:`_rhs` (the accelerations of the output DOFs) at state ``y``,
     written to ``acc[:, k]``: the same operations in the same order as :func:`_rhs`, on those rows
-    only (every bearing force is still needed: M^-1 couples all DOFs)."""
+    only.  Bearing b's force is computed where ``need[b]`` (:func:`_bearings_needed`): where M^-1
+    couples it to an output DOF; the others add exact zeros in :func:`_rhs`."""
     if fm[0] == 0.0:
         ph = t
         sf = 1.0
@@ -568,6 +569,8 @@ def _acc_rows(t, t_flag, y, out_dofs, acc, k, n, ABT, MinvT, a_static, a_cos, a_
             a += ABT[kk, i] * y[kk]
         acc[c, k] = a
     for b in range(bearings.shape[0]):
+        if not need[b]:
+            continue
         fx, fy = _bearing_force(b, ph, ph_flag, sf, y, n, bearings, boff, bco, bso, defects)
         br = bearings[b]
         ix = br.ix
@@ -586,18 +589,32 @@ def _acc_rows(t, t_flag, y, out_dofs, acc, k, n, ABT, MinvT, a_static, a_cos, a_
 
 
 @njit(cache=True)
+def _bearings_needed(out_dofs, bearings, MinvT):
+    """need[b]: a row of M^-1 at bearing b's DOFs is non-zero in a column of ``out_dofs``."""
+    need = np.zeros(bearings.shape[0], dtype=np.bool_)
+    for b in range(bearings.shape[0]):
+        br = bearings[b]
+        for c in range(out_dofs.shape[0]):
+            i = out_dofs[c]
+            if MinvT[br.ix, i] != 0.0 or MinvT[br.iy, i] != 0.0 \
+                    or (br.hx >= 0 and MinvT[br.hx, i] != 0.0) or (br.hy >= 0 and MinvT[br.hy, i] != 0.0):
+                need[b] = True
+    return need
+
+
+@njit(cache=True)
 def acc_rows(t, t_flag, y, out_dofs, sy):
     """The accelerations of ``out_dofs`` at state ``y`` (the rows of :func:`rhs`; for tests)."""
     n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, bco, bso, defects = sy
     acc = np.zeros((out_dofs.shape[0], 1))
     _acc_rows(t, t_flag, y, out_dofs, acc, 0, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff,
-              bco, bso, defects)
+              bco, bso, defects, _bearings_needed(out_dofs, bearings, MinvT))
     return acc[:, 0]
 
 
 @njit(cache=True)
 def _emit_dense_rhs(t0, h, y0, k1, k3, k4, k5, k6, k7, t_flag, k, t_out0, dt_out, n_out, out_dofs, disp, acc,
-                    ytmp, sy):
+                    ytmp, need, sy):
     """Write every output sample in (t0, t0+h]: state from the continuous extension, acceleration
     from :func:`_acc_rows` at that state; returns next k."""
     n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, bco, bso, defects = sy
@@ -622,9 +639,50 @@ def _emit_dense_rhs(t0, h, y0, k1, k3, k4, k5, k6, k7, t_flag, k, t_out0, dt_out
         for c in range(nch):
             disp[c, k] = ytmp[out_dofs[c]]
         _acc_rows(tk, t_flag, ytmp, out_dofs, acc, k, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings,
-                  boff, bco, bso, defects)
+                  boff, bco, bso, defects, need)
         k += 1
     return k
+
+
+#: Relative step of the forward differences of :func:`static_jacobian` (scipy's 2-point default).
+FD_REL_STEP = np.finfo(np.float64).eps ** 0.5
+
+
+@njit(cache=True)
+def static_residual(u, M, sy):
+    """M dv/dt at displacement ``u``, velocity 0, t = 0: the static-equilibrium residual [N]."""
+    n = sy.n
+    y = np.zeros(2 * n)
+    for i in range(n):
+        y[i] = u[i]
+    dy = np.empty(2 * n)
+    rhs(0.0, 0.0, y, dy, sy)
+    r = np.zeros(n)
+    for i in range(n):
+        a = 0.0
+        for j in range(n):
+            a += M[i, j] * dy[n + j]
+        r[i] = a
+    return r
+
+
+@njit(cache=True)
+def static_jacobian(u, M, sy):
+    """Forward differences of :func:`static_residual` in one call, with the steps of scipy's
+    ``approx_derivative(method='2-point')``: h_j = FD_REL_STEP sign(u_j) max(1, |u_j|)."""
+    n = u.shape[0]
+    r0 = static_residual(u, M, sy)
+    J = np.empty((n, n))
+    up = u.copy()
+    for j in range(n):
+        sign = 1.0 if u[j] >= 0.0 else -1.0
+        up[j] = u[j] + FD_REL_STEP * sign * max(1.0, abs(u[j]))
+        dx = up[j] - u[j]
+        r = static_residual(up, M, sy)
+        for i in range(n):
+            J[i, j] = (r[i] - r0[i]) / dx
+        up[j] = u[j]
+    return J
 
 
 @njit(cache=True)
@@ -749,6 +807,7 @@ def integrate_dopri(y0, t0, t_end, t_out0, dt_out, n_out, out_dofs, rtol, atol, 
     nch = out_dofs.shape[0]
     disp = np.zeros((nch, n_out))
     acc = np.zeros((nch, n_out))
+    need = _bearings_needed(out_dofs, bearings, MinvT)
     n_ev = events.shape[0]
     ev = 0
     t = t0
@@ -813,7 +872,7 @@ def integrate_dopri(y0, t0, t_end, t_out0, dt_out, n_out, out_dofs, rtol, atol, 
                 return disp, acc, 1, accepted, rejected
             if emit_mode == EMIT_DENSE:
                 k = _emit_dense_rhs(t, t_new - t, y, k1, k3, k4, k5, k6, k7, tf, k, t_out0, dt_out, n_out, out_dofs,
-                                    disp, acc, ytmp, sy)
+                                    disp, acc, ytmp, need, sy)
             elif emit_mode == EMIT_DENSE_DERIVATIVE:
                 k = _emit_dense(t, t_new - t, y, k1, k3, k4, k5, k6, k7, k, t_out0, dt_out, n_out, out_dofs, n,
                                 disp, acc)

@@ -310,12 +310,16 @@ def static_equilibrium(sysa: SystemArrays) -> np.ndarray:
     trans_y[sysa.y_offset: sysa.y_offset + sysa.n_stations] = True
     u_guess[trans_y] -= cr
     system = sysa.system(imbalance=False)
+    M = np.ascontiguousarray(sysa.M)
 
-    def fun(u):
-        return sysa.M @ _accel(sysa, u, system=system)
+    def fun(u):  # residual and its forward-difference Jacobian each in one compiled call
+        return core.static_residual(u, M, system)
+
+    def jac(u):
+        return core.static_jacobian(u, M, system)
 
     try:
-        return newton(fun, u_guess, scale=1e-6)
+        return newton(fun, u_guess, scale=1e-6, jac=jac)
     except SimulationError:
         pass
     # Dynamic relaxation: the non-rotating rotor with heavy damping settles onto its static
@@ -324,7 +328,7 @@ def static_equilibrium(sysa: SystemArrays) -> np.ndarray:
     u_relaxed = relax(sysa, u_guess, kg)
     total_load = max(1.0, float(np.sum(np.abs(fun(np.zeros(n))))))  # [N]
     # a start state for the dynamics, not a result: 0.1 % of the load is close enough
-    return newton(fun, u_relaxed, scale=1e-6, accept=1e-3 * total_load)
+    return newton(fun, u_relaxed, scale=1e-6, accept=1e-3 * total_load, jac=jac)
 
 
 def relax(sysa: SystemArrays, u_guess, k_guess, t_relax=0.3, zeta=0.7):
@@ -356,13 +360,13 @@ def relax(sysa: SystemArrays, u_guess, k_guess, t_relax=0.3, zeta=0.7):
     return disp[:, 0].copy()
 
 
-def newton(fun, x0, scale, tol=1e-14, accept=None):
+def newton(fun, x0, scale, tol=1e-14, accept=None, jac="2-point"):
     """Solve fun(x) = 0 by a trust-region least-squares solve (scipy least_squares, trf), x of typical size ``scale``.
 
     A trust-region method is needed: with clearance, the first contact often loads a single ball
     and leaves the Jacobian singular sideways until the shaft rolls onto a second ball.
     """
-    sol = sopt.least_squares(fun, x0, x_scale=scale, method="trf", xtol=tol, ftol=1e-15, gtol=1e-15,
+    sol = sopt.least_squares(fun, x0, jac=jac, x_scale=scale, method="trf", xtol=tol, ftol=1e-15, gtol=1e-15,
                              max_nfev=20000)
     r = fun(sol.x)
     if accept is None:
@@ -502,13 +506,16 @@ class RawResponse:
 
 
 def integrate(sysa: SystemArrays, sc: Scenario, t_start=None, t_stop=None, fs_int=None,
-              y0=None, emit_mode=core.EMIT_DENSE) -> RawResponse:
+              y0=None, emit_mode=core.EMIT_DENSE, outputs=None) -> RawResponse:
     """Integrate from the static equilibrium (or ``y0``) and sample on a uniform grid.
 
     Samples are taken from ``t_start`` (default: settle time) to ``t_stop`` at ``fs_int``
     (default OVERSAMPLE x fs); ``emit_mode``: how the adaptive integrator samples
-    (:data:`faultgen.core.EMIT_DENSE` and the others of :mod:`faultgen.core.dynamics`).
+    (:data:`faultgen.core.EMIT_DENSE` and the others of :mod:`faultgen.core.dynamics`);
+    ``outputs``: the names of ``sysa.out_names`` to sample (default all; fewer are cheaper).
     """
+    names = tuple(sysa.out_names) if outputs is None else tuple(nm for nm in sysa.out_names if nm in outputs)
+    out_dofs = np.array([sysa.out_dofs[sysa.out_names.index(nm)] for nm in names], dtype=np.int64)
     n = sysa.n
     t_start = sc.settle_time if t_start is None else t_start
     t_stop = sc.settle_time + sc.duration if t_stop is None else t_stop
@@ -521,17 +528,17 @@ def integrate(sysa: SystemArrays, sc: Scenario, t_start=None, t_stop=None, fs_in
     if sc.integrator == "rk4":
         n_steps = int(math.ceil(t_end / sc.dt))
         disp, acc, status, steps = core.integrate_rk4(
-            y0, 0.0, sc.dt, n_steps, t_start, dt_out, n_out, sysa.out_dofs, DIVERGENCE_LIMIT, sysa.system())
+            y0, 0.0, sc.dt, n_steps, t_start, dt_out, n_out, out_dofs, DIVERGENCE_LIMIT, sysa.system())
         rejected = 0
     else:
         atol = np.concatenate([np.full(n, sc.rtol * DISP_SCALE), np.full(n, sc.rtol * VEL_SCALE)])
         events = defect_events(sysa, 0.0, t_end)
         disp, acc, status, steps, rejected = core.integrate_dopri(
-            y0, 0.0, t_end, t_start, dt_out, n_out, sysa.out_dofs, sc.rtol, atol, 1e-6, 1e-4, 1e-13,
+            y0, 0.0, t_end, t_start, dt_out, n_out, out_dofs, sc.rtol, atol, 1e-6, 1e-4, 1e-13,
             events, 50_000_000, DIVERGENCE_LIMIT, sysa.system(), emit_mode)
     if status != 0:
         raise SimulationError(f"integration failed ({sc.integrator}, rpm={sc.rpm}): {core.STATUS_MESSAGES[status]}")
-    return RawResponse(t_start, fs_int, disp, acc, sysa.out_names, steps, rejected)
+    return RawResponse(t_start, fs_int, disp, acc, names, steps, rejected)
 
 
 def decimate(x: np.ndarray, q: int) -> np.ndarray:
@@ -597,15 +604,19 @@ def simulate(sc: Scenario, recording_id: str | None = None, channels=None):
     # the internal grid must resolve the sensor resonance: at least 3 samples per period
     q = max(OVERSAMPLE, math.ceil(3.0 * sc.sensor_frequency / sc.fs)) if sc.sensor_frequency > 0 else OVERSAMPLE
     fs_int = q * sc.fs
-    raw = integrate(sysa, sc, fs_int=fs_int)
+    outputs = None
+    if channels is not None:  # sample only the DOFs a kept channel needs
+        outputs = [nm for nm in sysa.out_names
+                   if (nm == "yh" and "accel" in channels) or (nm != "yh" and {nm, "a" + nm} & set(channels))]
+    raw = integrate(sysa, sc, fs_int=fs_int, outputs=outputs)
     chans = {}
     rng = np.random.default_rng(np.random.SeedSequence([sc.seed, 0x5EED]))
-    shaft = [(name, raw.disp, c) for c, name in enumerate(raw.names[:2])]
-    shaft += [("a" + name, raw.acc, c) for c, name in enumerate(raw.names[:2])]
     n_dec = -(-raw.disp.shape[1] // q)  # samples after decimation (resample_poly: ceil(n / q))
-    for name, src, c in shaft:
-        if channels is None or name in channels:
-            chans[name] = add_noise(decimate(src[c], q), sc.snr_db, rng)
+    for name in ("x", "y", "ax", "ay"):
+        dof = name[-1]
+        if (channels is None or name in channels) and dof in raw.names:
+            src = raw.disp if len(name) == 1 else raw.acc
+            chans[name] = add_noise(decimate(src[raw.names.index(dof)], q), sc.snr_db, rng)
         elif sc.snr_db is not None:
             rng.standard_normal(n_dec)  # keep the noise of the following channels
     if "yh" in raw.names and (channels is None or "accel" in channels):

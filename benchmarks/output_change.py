@@ -1,0 +1,56 @@
+"""How much the output of a recipe changed against a baseline commit (same seed, same recipe).
+
+    .venv/bin/python benchmarks/output_change.py [--recipe default] [--recordings 32] [--baseline 77a5289]
+
+Generates the first N recordings of ``datasets/RECIPE.toml`` with the baseline commit and with
+this tree, and prints per channel the largest difference over all samples and recordings relative
+to that recording's signal range (max |new - old| / ptp(old)), its median over recordings, and
+whether the bytes are equal.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+
+import baseline as bl
+
+
+def load(folder: Path, channels):
+    rows = {}
+    for f in sorted((folder / "data").glob("*.parquet")):
+        t = pq.read_table(f, columns=["recording_index", *channels]).to_pydict()
+        for i, k in enumerate(t["recording_index"]):
+            rows[k] = {c: np.asarray(t[c][i], dtype=np.float64) for c in channels}
+    return rows
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--recipe", default="default")
+    p.add_argument("--recordings", type=int, default=32)
+    p.add_argument("--baseline", default=bl.DEFAULT_BASELINE)
+    a = p.parse_args(argv)
+    with tempfile.TemporaryDirectory() as d:
+        outs = {}
+        for name, tree in (("baseline", bl.checkout(a.baseline)), ("this tree", bl.ROOT)):
+            outs[name] = Path(d) / name.replace(" ", "_")
+            r = bl.run(tree, "_gen_signals.py", a.recipe, a.recordings, outs[name])
+        channels = r["channels"]
+        old, new = load(outs["baseline"], channels), load(outs["this tree"], channels)
+    res = {}
+    for c in channels:
+        rel = [float(np.max(np.abs(new[k][c] - old[k][c])) / np.ptp(old[k][c])) for k in sorted(old)]
+        same = all(np.array_equal(new[k][c], old[k][c]) for k in old)
+        res[c] = {"max": max(rel), "median": float(np.median(rel)), "identical": same}
+        print(f"{a.recipe}, {len(old)} recordings, channel {c}: max |new - old| / ptp(old) {max(rel):.2e}, "
+              f"median over recordings {np.median(rel):.2e}, bytes identical: {same}")
+    print(json.dumps(res))
+
+
+if __name__ == "__main__":
+    main()
