@@ -5,7 +5,8 @@
 Generates the first N recordings of ``datasets/RECIPE.toml`` with the baseline commit and with
 this tree, and prints per channel the largest difference over all samples and recordings relative
 to that recording's signal range (max |new - old| / ptp(old)), its median over recordings, and
-whether the bytes are equal.
+whether the bytes are equal; as the yardstick, the same for the baseline at the recipe's rtol
+against the baseline at rtol / 10 (the integration error).
 """
 from __future__ import annotations
 
@@ -37,18 +38,22 @@ def main(argv=None):
     a = p.parse_args(argv)
     with tempfile.TemporaryDirectory() as d:
         outs = {}
-        for name, tree in (("baseline", bl.checkout(a.baseline)), ("this tree", bl.ROOT)):
-            outs[name] = Path(d) / name.replace(" ", "_")
-            r = bl.run(tree, "_gen_signals.py", a.recipe, a.recordings, outs[name])
+        base = bl.checkout(a.baseline)
+        for name, tree, extra in (("baseline", base, ()), ("this tree", bl.ROOT, ()), ("baseline rtol/10", base, (0.1,))):
+            outs[name] = Path(d) / name.replace(" ", "_").replace("/", "_")
+            r = bl.run(tree, "_gen_signals.py", a.recipe, a.recordings, outs[name], *extra)
         channels = r["channels"]
-        old, new = load(outs["baseline"], channels), load(outs["this tree"], channels)
+        old, new, tight = (load(outs[k], channels) for k in ("baseline", "this tree", "baseline rtol/10"))
     res = {}
     for c in channels:
         rel = [float(np.max(np.abs(new[k][c] - old[k][c])) / np.ptp(old[k][c])) for k in sorted(old)]
+        ref = [float(np.max(np.abs(tight[k][c] - old[k][c])) / np.ptp(old[k][c])) for k in sorted(old)]
         same = all(np.array_equal(new[k][c], old[k][c]) for k in old)
-        res[c] = {"max": max(rel), "median": float(np.median(rel)), "identical": same}
+        res[c] = {"max": max(rel), "median": float(np.median(rel)), "identical": same,
+                  "rtol_max": max(ref), "rtol_median": float(np.median(ref))}
         print(f"{a.recipe}, {len(old)} recordings, channel {c}: max |new - old| / ptp(old) {max(rel):.2e}, "
-              f"median over recordings {np.median(rel):.2e}, bytes identical: {same}")
+              f"median over recordings {np.median(rel):.2e}, bytes identical: {same}; baseline rtol vs rtol/10: "
+              f"max {max(ref):.2e}, median {np.median(ref):.2e}")
     print(json.dumps(res))
 
 
