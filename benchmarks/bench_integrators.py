@@ -120,11 +120,13 @@ def main(argv=None):
         commit = a.baseline or bl.DEFAULT_BASELINE
         trees = {"baseline": bl.checkout(commit), "this tree": bl.ROOT}
         for label, args in [("paper rig, 40 kHz", (T,)), ("sim2real recordings 0-5, own rates", (T, "sim2real", 6))]:
-            res = bl.best_of(trees, "_core_timing.py", args, 3, "wall_per_sim_s")
-            b, c = res["baseline"]["wall_per_sim_s"], res["this tree"]["wall_per_sim_s"]
-            print(f"core, {label}: baseline {commit} {b:.4f} wall-s per sim-s, this tree {c:.4f}: {b / c:.2f}x "
-                  f"(alternating subprocesses, best of 3)")
-            out.setdefault("vs_baseline", {})[label] = {"commit": commit, "baseline": b, "this_tree": c, "ratio": b / c}
+            res = bl.best_of(trees, "_core_timing.py", args, 3, "cpu_per_sim_s")
+            b, c = res["baseline"]["cpu_per_sim_s"], res["this tree"]["cpu_per_sim_s"]
+            bw, cw = res["baseline"]["wall_per_sim_s"], res["this tree"]["wall_per_sim_s"]
+            print(f"core, {label}: baseline {commit} {b:.4f} CPU-s per sim-s, this tree {c:.4f}: {b / c:.2f}x "
+                  f"(wall {bw:.4f} vs {cw:.4f}: {bw / cw:.2f}x; alternating subprocesses, best of 3x3)")
+            out.setdefault("vs_baseline", {})[label] = {"commit": commit, "baseline_cpu": b, "this_tree_cpu": c,
+                                                        "ratio_cpu": b / c, "ratio_wall": bw / cw}
     if not a.skip_startup:
         env = dict(os.environ)
         with tempfile.TemporaryDirectory() as cache:
