@@ -16,8 +16,9 @@ struct; build it with :func:`make_system`, which fixes dtypes and memory layout 
 kernels compile once):
 
 * ``n``: number of displacement DOFs; ``ABT = [A B]^T`` (2n x w) and ``MinvT = (M^-1)^T`` (n x w),
-  C-contiguous, their columns zero-padded from n to ``w`` = n rounded up to a multiple of 8 (so
-  that the column sweeps of :func:`_rhs` run over whole SIMD vectors; see :data:`PAD`); ``a_static``, ``a_cos``, ``a_sin`` (n); ``omega`` = Omega [rad/s];
+  C-contiguous, their columns zero-padded from n to ``w`` = n rounded up to a multiple of 4 (so
+  that the column sweeps of :func:`_rhs` run over whole SIMD vectors; see :data:`PAD`);
+  ``a_static``, ``a_cos``, ``a_sin`` (n); ``omega`` = Omega [rad/s];
   ``fm = (a, w_m, psi)`` the speed fluctuation of :func:`rotation_time`.
 * ``bearings``: record array of :data:`BEARING_DTYPE`, one record per bearing (fields below).
 * ``boff[b, j]``: angular offset of ball j of bearing b (2 pi j/Z plus any jitter), eq. 5;
@@ -114,8 +115,9 @@ DEFECT_DTYPE = np.dtype([
 ], align=True)
 
 TWO_PI = 2.0 * math.pi
-#: Column padding of ``ABT``/``MinvT`` (doubles): the width of an AVX-512 register.
-PAD = 8
+#: Column padding of ``ABT``/``MinvT`` (doubles): the width of an AVX2 register (n = 12 stays 12,
+#: n = 14 becomes 16; padding to 8 measured the same).
+PAD = 4
 
 STATUS_MESSAGES = {
     0: "ok",
@@ -221,6 +223,40 @@ def _bearing_force(b, t, t_flag, sf, y, n, bearings, boff, bco, bso, defects):
 
     The caller fetches them outside its loops: see :func:`_rhs`.
     """
+    theta_c, theta_flag, wcv, cc, sc = _cage(bearings[b], t, t_flag)
+    return _bearing_force_cage(b, t, t_flag, sf, y, n, bearings, boff, bco, bso, defects, theta_c, theta_flag, wcv,
+                               cc, sc)
+
+
+@njit(cache=True, inline='always')
+def _cage(br, t, t_flag):
+    """Cage state of bearing record ``br`` at rotation times t / t_flag: (theta_c, theta_flag,
+    ball angular speed, cos theta_c, sin theta_c)."""
+    wc = br.omega_c
+    theta0 = br.theta0
+    theta_c = theta0 + wc * t       # cage angle at t
+    theta_flag = theta0 + wc * t_flag  # ... at the switch time of rectangular spalls
+    wcv = wc  # angular speed of the balls (per unit rotation time)
+    eps = br.cage_mod
+    if eps != 0.0:  # cage fault
+        cpsi = br.cage_mod_phase
+        arg = wc * t + cpsi
+        theta_c += eps * math.sin(arg)
+        theta_flag += eps * math.sin(wc * t_flag + cpsi)
+        wcv = wc * (1.0 + eps * math.cos(arg))
+    return theta_c, theta_flag, wcv, math.cos(theta_c), math.sin(theta_c)
+
+
+@njit(cache=True, inline='always')
+def _same_cage(a, b):
+    """Bearing records ``a`` and ``b`` have the same cage motion (then :func:`_cage` is computed once)."""
+    return a.theta0 == b.theta0 and a.omega_c == b.omega_c and a.cage_mod == b.cage_mod \
+        and a.cage_mod_phase == b.cage_mod_phase
+
+
+@njit(cache=True, inline='always')
+def _bearing_force_cage(b, t, t_flag, sf, y, n, bearings, boff, bco, bso, defects, theta_c, theta_flag, wcv, cc, sc):
+    """:func:`_bearing_force` with the cage state of :func:`_cage` given."""
     br = bearings[b]
     ix = br.ix
     iy = br.iy
@@ -238,21 +274,7 @@ def _bearing_force(b, t, t_flag, sf, y, n, bearings, boff, bco, bso, defects):
         rvy -= y[n + hy]
     kb = br.kb
     cr = br.cr
-    wc = br.omega_c
     lam = br.lam
-    theta0 = br.theta0
-    theta_c = theta0 + wc * t       # cage angle at t
-    theta_flag = theta0 + wc * t_flag  # ... at the switch time of rectangular spalls
-    wcv = wc  # angular speed of the balls (per unit rotation time)
-    eps = br.cage_mod
-    if eps != 0.0:  # cage fault
-        cpsi = br.cage_mod_phase
-        arg = wc * t + cpsi
-        theta_c += eps * math.sin(arg)
-        theta_flag += eps * math.sin(wc * t_flag + cpsi)
-        wcv = wc * (1.0 + eps * math.cos(arg))
-    cc = math.cos(theta_c)
-    sc = math.sin(theta_c)
     d_start = br.defect_start
     d_stop = br.defect_stop
     fx = 0.0
@@ -381,9 +403,13 @@ def _rhs(t, t_flag, y, dy, work, n, ABT, MinvT, a_static, a_cos, a_sin, omega, f
         yk = y[k]
         for i in range(w):
             work[i] += ABT[k, i] * yk
+    theta_c = theta_flag = wcv = cc = sc = 0.0
     for b in range(bearings.shape[0]):
-        fx, fy = _bearing_force(b, ph, ph_flag, sf, y, n, bearings, boff, bco, bso, defects)
         br = bearings[b]
+        if b == 0 or not _same_cage(bearings[b - 1], br):  # bearings on one cage motion: its trigonometry once
+            theta_c, theta_flag, wcv, cc, sc = _cage(br, ph, ph_flag)
+        fx, fy = _bearing_force_cage(b, ph, ph_flag, sf, y, n, bearings, boff, bco, bso, defects, theta_c, theta_flag,
+                                     wcv, cc, sc)
         ix = br.ix
         iy = br.iy
         hx = br.hx
@@ -568,11 +594,17 @@ def _acc_rows(t, t_flag, y, out_dofs, acc, k, n, ABT, MinvT, a_static, a_cos, a_
         for kk in range(2 * n):
             a += ABT[kk, i] * y[kk]
         acc[c, k] = a
+    theta_c = theta_flag = wcv = cc = sc = 0.0
+    held = -1  # the bearing whose cage state is held
     for b in range(bearings.shape[0]):
         if not need[b]:
             continue
-        fx, fy = _bearing_force(b, ph, ph_flag, sf, y, n, bearings, boff, bco, bso, defects)
         br = bearings[b]
+        if held < 0 or not _same_cage(bearings[held], br):
+            theta_c, theta_flag, wcv, cc, sc = _cage(br, ph, ph_flag)
+            held = b
+        fx, fy = _bearing_force_cage(b, ph, ph_flag, sf, y, n, bearings, boff, bco, bso, defects, theta_c, theta_flag,
+                                     wcv, cc, sc)
         ix = br.ix
         iy = br.iy
         hx = br.hx
