@@ -15,8 +15,10 @@ Every kernel takes one :class:`System` (a ``typing.NamedTuple`` that numba compi
 struct; build it with :func:`make_system`, which fixes dtypes and memory layout so that the
 kernels compile once):
 
-* ``n``: number of displacement DOFs; ``ABT = [A B]^T`` (2n x n) and ``MinvT = (M^-1)^T`` (n x n),
-  C-contiguous; ``a_static``, ``a_cos``, ``a_sin`` (n); ``omega`` = Omega [rad/s];
+* ``n``: number of displacement DOFs; ``ABT = [A B]^T`` (2n x w) and ``MinvT = (M^-1)^T`` (n x w),
+  C-contiguous, their columns zero-padded from n to ``w`` = n rounded up to a multiple of 4 (so
+  that the column sweeps of :func:`_rhs` run over whole SIMD vectors; see :data:`PAD`);
+  ``a_static``, ``a_cos``, ``a_sin`` (n); ``omega`` = Omega [rad/s];
   ``fm = (a, w_m, psi)`` the speed fluctuation of :func:`rotation_time`.
 * ``bearings``: record array of :data:`BEARING_DTYPE`, one record per bearing (fields below).
 * ``boff[b, j]``: angular offset of ball j of bearing b (2 pi j/Z plus any jitter), eq. 5;
@@ -113,6 +115,9 @@ DEFECT_DTYPE = np.dtype([
 ], align=True)
 
 TWO_PI = 2.0 * math.pi
+#: Column padding of ``ABT``/``MinvT`` (doubles): the width of an AVX2 register (n = 12 stays 12,
+#: n = 14 becomes 16; padding to 8 measured the same).
+PAD = 4
 
 STATUS_MESSAGES = {
     0: "ok",
@@ -147,6 +152,16 @@ def _f64(a, ndim):
     return a
 
 
+def _padded(a, n):
+    """``a`` (rows x n) with its columns zero-padded to a multiple of :data:`PAD`."""
+    if a.shape[1] != n:
+        raise ValueError(f"expected {n} columns, got shape {a.shape}")
+    w = -(-n // PAD) * PAD
+    out = np.zeros((a.shape[0], w))
+    out[:, :n] = a
+    return out
+
+
 def make_system(n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, defects=None) -> System:
     """A :class:`System` with the dtypes and layouts the compiled kernels expect.
 
@@ -164,7 +179,8 @@ def make_system(n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff
     if np.any(bearings["defect_start"] < 0) or np.any(bearings["defect_stop"] > defects.shape[0]) \
             or np.any(bearings["defect_stop"] < bearings["defect_start"]):
         raise ValueError("bearing defect slices must lie within the defect table")
-    return System(n, _f64(ABT, 2), _f64(MinvT, 2), _f64(a_static, 1), _f64(a_cos, 1), _f64(a_sin, 1),
+    return System(n, _padded(_f64(ABT, 2), n), _padded(_f64(MinvT, 2), n), _f64(a_static, 1), _f64(a_cos, 1),
+                  _f64(a_sin, 1),
                   float(omega), _f64(fm, 1), bearings, boff, np.cos(boff), np.sin(boff), defects)
 
 
@@ -207,6 +223,40 @@ def _bearing_force(b, t, t_flag, sf, y, n, bearings, boff, bco, bso, defects):
 
     The caller fetches them outside its loops: see :func:`_rhs`.
     """
+    theta_c, theta_flag, wcv, cc, sc = _cage(bearings[b], t, t_flag)
+    return _bearing_force_cage(b, t, t_flag, sf, y, n, bearings, boff, bco, bso, defects, theta_c, theta_flag, wcv,
+                               cc, sc)
+
+
+@njit(cache=True, inline='always')
+def _cage(br, t, t_flag):
+    """Cage state of bearing record ``br`` at rotation times t / t_flag: (theta_c, theta_flag,
+    ball angular speed, cos theta_c, sin theta_c)."""
+    wc = br.omega_c
+    theta0 = br.theta0
+    theta_c = theta0 + wc * t       # cage angle at t
+    theta_flag = theta0 + wc * t_flag  # ... at the switch time of rectangular spalls
+    wcv = wc  # angular speed of the balls (per unit rotation time)
+    eps = br.cage_mod
+    if eps != 0.0:  # cage fault
+        cpsi = br.cage_mod_phase
+        arg = wc * t + cpsi
+        theta_c += eps * math.sin(arg)
+        theta_flag += eps * math.sin(wc * t_flag + cpsi)
+        wcv = wc * (1.0 + eps * math.cos(arg))
+    return theta_c, theta_flag, wcv, math.cos(theta_c), math.sin(theta_c)
+
+
+@njit(cache=True, inline='always')
+def _same_cage(a, b):
+    """Bearing records ``a`` and ``b`` have the same cage motion (then :func:`_cage` is computed once)."""
+    return a.theta0 == b.theta0 and a.omega_c == b.omega_c and a.cage_mod == b.cage_mod \
+        and a.cage_mod_phase == b.cage_mod_phase
+
+
+@njit(cache=True, inline='always')
+def _bearing_force_cage(b, t, t_flag, sf, y, n, bearings, boff, bco, bso, defects, theta_c, theta_flag, wcv, cc, sc):
+    """:func:`_bearing_force` with the cage state of :func:`_cage` given."""
     br = bearings[b]
     ix = br.ix
     iy = br.iy
@@ -224,21 +274,7 @@ def _bearing_force(b, t, t_flag, sf, y, n, bearings, boff, bco, bso, defects):
         rvy -= y[n + hy]
     kb = br.kb
     cr = br.cr
-    wc = br.omega_c
     lam = br.lam
-    theta0 = br.theta0
-    theta_c = theta0 + wc * t       # cage angle at t
-    theta_flag = theta0 + wc * t_flag  # ... at the switch time of rectangular spalls
-    wcv = wc  # angular speed of the balls (per unit rotation time)
-    eps = br.cage_mod
-    if eps != 0.0:  # cage fault
-        cpsi = br.cage_mod_phase
-        arg = wc * t + cpsi
-        theta_c += eps * math.sin(arg)
-        theta_flag += eps * math.sin(wc * t_flag + cpsi)
-        wcv = wc * (1.0 + eps * math.cos(arg))
-    cc = math.cos(theta_c)
-    sc = math.sin(theta_c)
     d_start = br.defect_start
     d_stop = br.defect_stop
     fx = 0.0
@@ -250,6 +286,8 @@ def _bearing_force(b, t, t_flag, sf, y, n, bearings, boff, bco, bso, defects):
         cj = cc * co - sc * so
         sj = sc * co + cc * so
         d = rx * cj + ry * sj - cr
+        if d <= 0.0:
+            continue  # no contact: a defect only deepens the gap (every drop is >= 0)
         for di in range(d_start, d_stop):
             de = defects[di]
             kind = de.kind
@@ -322,12 +360,16 @@ def rotation_time(t, fm):
 def rhs(t, t_flag, y, dy, sy):
     """Right-hand side dy/dt of eq. 1 with the bearing forces of system ``sy``; writes into ``dy``."""
     n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, bco, bso, defects = sy
-    _rhs(t, t_flag, y, dy, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, bco, bso, defects)
+    work = np.empty(ABT.shape[1])
+    _rhs(t, t_flag, y, dy, work, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, bco, bso,
+         defects)
 
 
 @njit(cache=True, inline='always')
-def _rhs(t, t_flag, y, dy, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, bco, bso, defects):
-    """:func:`rhs` on the members of the :class:`System` (same order), unpacked by the caller.
+def _rhs(t, t_flag, y, dy, work, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, bco, bso,
+         defects):
+    """:func:`rhs` on the members of the :class:`System` (same order), unpacked by the caller;
+    ``work`` is a scratch vector of ``ABT.shape[1]`` doubles.
 
     The integrators unpack their system once, before the step loop, and call this through a
     local closure: fetching the member arrays from the struct in every right-hand side costs a
@@ -346,11 +388,65 @@ def _rhs(t, t_flag, y, dy, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bea
         amp = sf * sf  # imbalance force ~ Omega(t)^2
         ct = amp * math.cos(omega * ph)
         st = amp * math.sin(omega * ph)
+    # the accelerations accumulate in ``work`` (w >= n entries, the padding stays 0): the same
+    # operations in the same order per row as a sweep over n, on whole SIMD vectors (measured:
+    # the linear part 1.7x faster than sweeping n = 14 columns into dy)
+    w = ABT.shape[1]
+    for i in range(n):
+        dy[i] = y[n + i]
+        work[i] = a_static[i] + a_cos[i] * ct + a_sin[i] * st
+    for i in range(n, w):
+        work[i] = 0.0
+    # linear part [A B] y as column sweeps over the transposed matrix: w independent
+    # accumulators with unit stride (vectorizes; a row-wise dot product would be latency bound)
+    for k in range(2 * n):
+        yk = y[k]
+        for i in range(w):
+            work[i] += ABT[k, i] * yk
+    theta_c = theta_flag = wcv = cc = sc = 0.0
+    for b in range(bearings.shape[0]):
+        br = bearings[b]
+        if b == 0 or not _same_cage(bearings[b - 1], br):  # bearings on one cage motion: its trigonometry once
+            theta_c, theta_flag, wcv, cc, sc = _cage(br, ph, ph_flag)
+        fx, fy = _bearing_force_cage(b, ph, ph_flag, sf, y, n, bearings, boff, bco, bso, defects, theta_c, theta_flag,
+                                     wcv, cc, sc)
+        ix = br.ix
+        iy = br.iy
+        hx = br.hx
+        hy = br.hy
+        for i in range(w):
+            work[i] += MinvT[ix, i] * fx + MinvT[iy, i] * fy
+        if hx >= 0:
+            for i in range(w):
+                work[i] -= MinvT[hx, i] * fx
+        if hy >= 0:
+            for i in range(w):
+                work[i] -= MinvT[hy, i] * fy
+    for i in range(n):
+        dy[n + i] = work[i]
+
+
+@njit(cache=True)
+def rhs_unpadded(t, t_flag, y, dy, sy):
+    """:func:`rhs` with the linear part swept over the n columns straight into ``dy`` (the form before
+    the padded accumulator of :func:`_rhs`): the reference the tests compare :func:`rhs` with, bit
+    for bit, and the baseline of ``benchmarks/bench_integrators.py``."""
+    n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, bco, bso, defects = sy
+    if fm[0] == 0.0:
+        ph = t
+        sf = 1.0
+        ph_flag = t_flag
+        ct = math.cos(omega * t)
+        st = math.sin(omega * t)
+    else:
+        ph, sf = rotation_time(t, fm)
+        ph_flag = rotation_time(t_flag, fm)[0]
+        amp = sf * sf
+        ct = amp * math.cos(omega * ph)
+        st = amp * math.sin(omega * ph)
     for i in range(n):
         dy[i] = y[n + i]
         dy[n + i] = a_static[i] + a_cos[i] * ct + a_sin[i] * st
-    # linear part [A B] y as column sweeps over the transposed matrix: n independent
-    # accumulators with unit stride (vectorizes; a row-wise dot product would be latency bound)
     for k in range(2 * n):
         yk = y[k]
         for i in range(n):
@@ -378,8 +474,11 @@ def _emit(t0, h, y0, f0, y1, f1, t_flag, k, t_out0, dt_out, n_out, out_dofs, dis
     """Write every output sample in (t0, t0+h] by cubic Hermite interpolation; returns next k."""
     n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, bco, bso, defects = sy
 
+    work = np.empty(ABT.shape[1])
+
     def f(tt, tt_flag, yy, out):  # the right-hand side on the unpacked system (see _rhs)
-        _rhs(tt, tt_flag, yy, out, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, bco, bso, defects)
+        _rhs(tt, tt_flag, yy, out, work, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, bco, bso,
+             defects)
 
     m = y0.shape[0]
     t1 = t0 + h
@@ -402,6 +501,222 @@ def _emit(t0, h, y0, f0, y1, f1, t_flag, k, t_out0, dt_out, n_out, out_dofs, dis
     return k
 
 
+# Continuous extension of Dormand–Prince 5(4) (Shampine 1986; the P matrix of scipy's RK45):
+# y(t0 + th h) = y0 + h sum_i k_i sum_j P[i, j] th^(j+1), i over stages 1, 3, 4, 5, 6, 7 (b_2 = 0);
+# it is 4th order, matches y0 and y1 and their derivatives k1 and k7 (FSAL).
+_P1 = (1.0, -8048581381.0 / 2820520608.0, 8663915743.0 / 2820520608.0, -12715105075.0 / 11282082432.0)
+_P3 = (0.0, 131558114200.0 / 32700410799.0, -68118460800.0 / 10900136933.0, 87487479700.0 / 32700410799.0)
+_P4 = (0.0, -1754552775.0 / 470086768.0, 14199869525.0 / 1410260304.0, -10690763975.0 / 1880347072.0)
+_P5 = (0.0, 127303824393.0 / 49829197408.0, -318862633887.0 / 49829197408.0, 701980252875.0 / 199316789632.0)
+_P6 = (0.0, -282668133.0 / 205662961.0, 2019193451.0 / 616988883.0, -1453857185.0 / 822651844.0)
+_P7 = (0.0, 40617522.0 / 29380423.0, -110615467.0 / 29380423.0, 69997945.0 / 29380423.0)
+
+#: Output modes of :func:`integrate_dopri`: how displacement and acceleration are sampled.
+#: EMIT_DENSE (default): the state from the Dormand–Prince continuous extension; acceleration =
+#: the output DOFs' rows of the right-hand side at that state (:func:`_acc_rows`: forcing, those
+#: rows of the linear part, every bearing force), equal to the full right-hand side's rows.
+#: EMIT_HERMITE_RHS: cubic Hermite state between step ends, acceleration = one full right-hand
+#: side at the interpolated state per sample (the reference path).
+#: EMIT_DENSE_DERIVATIVE: acceleration = time derivative of the continuous extension's v rows, no
+#: right-hand side at all (cheapest; 10-20x less accurate on acceleration, see docs/validation.md).
+EMIT_DENSE, EMIT_HERMITE_RHS, EMIT_DENSE_DERIVATIVE = 0, 1, 2
+
+
+@njit(cache=True, inline='always')
+def _dense_w(th, p):
+    """sum_j p[j] th^(j+1) (weight of one stage in the continuous extension)."""
+    return th * (p[0] + th * (p[1] + th * (p[2] + th * p[3])))
+
+
+@njit(cache=True, inline='always')
+def _dense_dw(th, p):
+    """d/dth of :func:`_dense_w`."""
+    return p[0] + th * (2.0 * p[1] + th * (3.0 * p[2] + th * 4.0 * p[3]))
+
+
+@njit(cache=True)
+def _emit_dense(t0, h, y0, k1, k3, k4, k5, k6, k7, k, t_out0, dt_out, n_out, out_dofs, n, disp, acc):
+    """Write every output sample in (t0, t0+h] from the continuous extension: displacement from its
+    u rows, acceleration from the derivative of its v rows; returns next k."""
+    t1 = t0 + h
+    nch = out_dofs.shape[0]
+    while k < n_out:
+        tk = t_out0 + k * dt_out
+        if tk > t1 + 1e-12 * abs(t1):
+            break
+        th = (tk - t0) / h
+        if th < 0.0:
+            th = 0.0
+        w1 = _dense_w(th, _P1)
+        w3 = _dense_w(th, _P3)
+        w4 = _dense_w(th, _P4)
+        w5 = _dense_w(th, _P5)
+        w6 = _dense_w(th, _P6)
+        w7 = _dense_w(th, _P7)
+        d1 = _dense_dw(th, _P1)
+        d3 = _dense_dw(th, _P3)
+        d4 = _dense_dw(th, _P4)
+        d5 = _dense_dw(th, _P5)
+        d6 = _dense_dw(th, _P6)
+        d7 = _dense_dw(th, _P7)
+        for c in range(nch):
+            i = out_dofs[c]
+            disp[c, k] = y0[i] + h * (w1 * k1[i] + w3 * k3[i] + w4 * k4[i] + w5 * k5[i] + w6 * k6[i] + w7 * k7[i])
+            j = n + i
+            acc[c, k] = d1 * k1[j] + d3 * k3[j] + d4 * k4[j] + d5 * k5[j] + d6 * k6[j] + d7 * k7[j]
+        k += 1
+    return k
+
+
+@njit(cache=True, inline='always')
+def _acc_rows(t, t_flag, y, out_dofs, acc, k, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff,
+              bco, bso, defects, need):
+    """Rows ``n + out_dofs`` of :func:`_rhs` (the accelerations of the output DOFs) at state ``y``,
+    written to ``acc[:, k]``: the same operations in the same order as :func:`_rhs`, on those rows
+    only.  Bearing b's force is computed where ``need[b]`` (:func:`_bearings_needed`): where M^-1
+    couples it to an output DOF; the others add exact zeros in :func:`_rhs`."""
+    if fm[0] == 0.0:
+        ph = t
+        sf = 1.0
+        ph_flag = t_flag
+        ct = math.cos(omega * t)
+        st = math.sin(omega * t)
+    else:
+        ph, sf = rotation_time(t, fm)
+        ph_flag = rotation_time(t_flag, fm)[0]
+        amp = sf * sf
+        ct = amp * math.cos(omega * ph)
+        st = amp * math.sin(omega * ph)
+    nch = out_dofs.shape[0]
+    for c in range(nch):
+        i = out_dofs[c]
+        a = a_static[i] + a_cos[i] * ct + a_sin[i] * st
+        for kk in range(2 * n):
+            a += ABT[kk, i] * y[kk]
+        acc[c, k] = a
+    theta_c = theta_flag = wcv = cc = sc = 0.0
+    held = -1  # the bearing whose cage state is held
+    for b in range(bearings.shape[0]):
+        if not need[b]:
+            continue
+        br = bearings[b]
+        if held < 0 or not _same_cage(bearings[held], br):
+            theta_c, theta_flag, wcv, cc, sc = _cage(br, ph, ph_flag)
+            held = b
+        fx, fy = _bearing_force_cage(b, ph, ph_flag, sf, y, n, bearings, boff, bco, bso, defects, theta_c, theta_flag,
+                                     wcv, cc, sc)
+        ix = br.ix
+        iy = br.iy
+        hx = br.hx
+        hy = br.hy
+        for c in range(nch):
+            i = out_dofs[c]
+            acc[c, k] += MinvT[ix, i] * fx + MinvT[iy, i] * fy
+        if hx >= 0:
+            for c in range(nch):
+                acc[c, k] -= MinvT[hx, out_dofs[c]] * fx
+        if hy >= 0:
+            for c in range(nch):
+                acc[c, k] -= MinvT[hy, out_dofs[c]] * fy
+
+
+@njit(cache=True)
+def _bearings_needed(out_dofs, bearings, MinvT):
+    """need[b]: a row of M^-1 at bearing b's DOFs is non-zero in a column of ``out_dofs``."""
+    need = np.zeros(bearings.shape[0], dtype=np.bool_)
+    for b in range(bearings.shape[0]):
+        br = bearings[b]
+        for c in range(out_dofs.shape[0]):
+            i = out_dofs[c]
+            if MinvT[br.ix, i] != 0.0 or MinvT[br.iy, i] != 0.0 \
+                    or (br.hx >= 0 and MinvT[br.hx, i] != 0.0) or (br.hy >= 0 and MinvT[br.hy, i] != 0.0):
+                need[b] = True
+    return need
+
+
+@njit(cache=True)
+def acc_rows(t, t_flag, y, out_dofs, sy):
+    """The accelerations of ``out_dofs`` at state ``y`` (the rows of :func:`rhs`; for tests)."""
+    n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, bco, bso, defects = sy
+    acc = np.zeros((out_dofs.shape[0], 1))
+    _acc_rows(t, t_flag, y, out_dofs, acc, 0, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff,
+              bco, bso, defects, _bearings_needed(out_dofs, bearings, MinvT))
+    return acc[:, 0]
+
+
+@njit(cache=True)
+def _emit_dense_rhs(t0, h, y0, k1, k3, k4, k5, k6, k7, t_flag, k, t_out0, dt_out, n_out, out_dofs, disp, acc,
+                    ytmp, need, sy):
+    """Write every output sample in (t0, t0+h]: state from the continuous extension, acceleration
+    from :func:`_acc_rows` at that state; returns next k."""
+    n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, bco, bso, defects = sy
+    m = 2 * n
+    t1 = t0 + h
+    nch = out_dofs.shape[0]
+    while k < n_out:
+        tk = t_out0 + k * dt_out
+        if tk > t1 + 1e-12 * abs(t1):
+            break
+        th = (tk - t0) / h
+        if th < 0.0:
+            th = 0.0
+        w1 = h * _dense_w(th, _P1)
+        w3 = h * _dense_w(th, _P3)
+        w4 = h * _dense_w(th, _P4)
+        w5 = h * _dense_w(th, _P5)
+        w6 = h * _dense_w(th, _P6)
+        w7 = h * _dense_w(th, _P7)
+        for i in range(m):
+            ytmp[i] = y0[i] + (w1 * k1[i] + w3 * k3[i] + w4 * k4[i] + w5 * k5[i] + w6 * k6[i] + w7 * k7[i])
+        for c in range(nch):
+            disp[c, k] = ytmp[out_dofs[c]]
+        _acc_rows(tk, t_flag, ytmp, out_dofs, acc, k, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings,
+                  boff, bco, bso, defects, need)
+        k += 1
+    return k
+
+
+#: Relative step of the forward differences of :func:`static_jacobian` (scipy's 2-point default).
+FD_REL_STEP = np.finfo(np.float64).eps ** 0.5
+
+
+@njit(cache=True)
+def static_residual(u, M, sy):
+    """M dv/dt at displacement ``u``, velocity 0, t = 0: the static-equilibrium residual [N]."""
+    n = sy.n
+    y = np.zeros(2 * n)
+    for i in range(n):
+        y[i] = u[i]
+    dy = np.empty(2 * n)
+    rhs(0.0, 0.0, y, dy, sy)
+    r = np.zeros(n)
+    for i in range(n):
+        a = 0.0
+        for j in range(n):
+            a += M[i, j] * dy[n + j]
+        r[i] = a
+    return r
+
+
+@njit(cache=True)
+def static_jacobian(u, M, sy):
+    """Forward differences of :func:`static_residual` in one call, with the steps of scipy's
+    ``approx_derivative(method='2-point')``: h_j = FD_REL_STEP sign(u_j) max(1, |u_j|)."""
+    n = u.shape[0]
+    r0 = static_residual(u, M, sy)
+    J = np.empty((n, n))
+    up = u.copy()
+    for j in range(n):
+        sign = 1.0 if u[j] >= 0.0 else -1.0
+        up[j] = u[j] + FD_REL_STEP * sign * max(1.0, abs(u[j]))
+        dx = up[j] - u[j]
+        r = static_residual(up, M, sy)
+        for i in range(n):
+            J[i, j] = (r[i] - r0[i]) / dx
+        up[j] = u[j]
+    return J
+
+
 @njit(cache=True)
 def _diverged(y, n, limit):
     for i in range(n):
@@ -421,8 +736,11 @@ def integrate_rk4(y0, t0, h, n_steps, t_out0, dt_out, n_out, out_dofs, div_limit
     """
     n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, bco, bso, defects = sy
 
+    work = np.empty(ABT.shape[1])
+
     def f(tt, tt_flag, yy, out):  # the right-hand side on the unpacked system (see _rhs)
-        _rhs(tt, tt_flag, yy, out, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, bco, bso, defects)
+        _rhs(tt, tt_flag, yy, out, work, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, bco, bso,
+             defects)
 
     m = 2 * n
     y = y0.copy()
@@ -489,7 +807,7 @@ _E1, _E3, _E4, _E5, _E6, _E7 = (71.0 / 57600.0, -71.0 / 16695.0, 71.0 / 1920.0,
 @njit(cache=True)
 def integrate_dopri(y0, t0, t_end, t_out0, dt_out, n_out, out_dofs, rtol, atol, h_init, h_max, h_min,
                     events, max_steps, div_limit,
-                    sy):
+                    sy, emit_mode=EMIT_DENSE):
     """Adaptive Dormand–Prince 5(4) with error control, FSAL, and steps clipped at ``events``.
 
     ``events`` (sorted) are the times at which the right-hand side is discontinuous (a ball
@@ -499,8 +817,11 @@ def integrate_dopri(y0, t0, t_end, t_out0, dt_out, n_out, out_dofs, rtol, atol, 
     """
     n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, bco, bso, defects = sy
 
+    work = np.empty(ABT.shape[1])
+
     def f(tt, tt_flag, yy, out):  # the right-hand side on the unpacked system (see _rhs)
-        _rhs(tt, tt_flag, yy, out, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, bco, bso, defects)
+        _rhs(tt, tt_flag, yy, out, work, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, bco, bso,
+             defects)
 
     m = 2 * n
     y = y0.copy()
@@ -518,6 +839,7 @@ def integrate_dopri(y0, t0, t_end, t_out0, dt_out, n_out, out_dofs, rtol, atol, 
     nch = out_dofs.shape[0]
     disp = np.zeros((nch, n_out))
     acc = np.zeros((nch, n_out))
+    need = _bearings_needed(out_dofs, bearings, MinvT)
     n_ev = events.shape[0]
     ev = 0
     t = t0
@@ -580,8 +902,15 @@ def integrate_dopri(y0, t0, t_end, t_out0, dt_out, n_out, out_dofs, rtol, atol, 
             t_new = t_target if hit_now else t + h
             if _diverged(y_new, n, div_limit):
                 return disp, acc, 1, accepted, rejected
-            k = _emit(t, t_new - t, y, k1, y_new, k7, tf, k, t_out0, dt_out, n_out, out_dofs, disp, acc,
-                      ytmp, ftmp, sy)
+            if emit_mode == EMIT_DENSE:
+                k = _emit_dense_rhs(t, t_new - t, y, k1, k3, k4, k5, k6, k7, tf, k, t_out0, dt_out, n_out, out_dofs,
+                                    disp, acc, ytmp, need, sy)
+            elif emit_mode == EMIT_DENSE_DERIVATIVE:
+                k = _emit_dense(t, t_new - t, y, k1, k3, k4, k5, k6, k7, k, t_out0, dt_out, n_out, out_dofs, n,
+                                disp, acc)
+            else:
+                k = _emit(t, t_new - t, y, k1, y_new, k7, tf, k, t_out0, dt_out, n_out, out_dofs, disp, acc,
+                          ytmp, ftmp, sy)
             accepted += 1
             h_used = t_new - t
             t = t_new
