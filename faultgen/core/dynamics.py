@@ -357,6 +357,18 @@ def rotation_time(t, fm):
 
 
 @njit(cache=True, inline='always')
+def _shaft_phase(t, t_flag, omega, fm):
+    """Rotation times, speed factor and imbalance forcing at ``t``: ``(phi(t), phi'(t), phi(t_flag),
+    c, s)`` with ``(c, s) = phi'^2 (cos, sin)(Omega phi)`` (imbalance force ~ Omega(t)^2); steady
+    speed (``fm[0] == 0``), the common case, costs no extra work."""
+    if fm[0] == 0.0:
+        return t, 1.0, t_flag, math.cos(omega * t), math.sin(omega * t)
+    ph, sf = rotation_time(t, fm)
+    amp = sf * sf
+    return ph, sf, rotation_time(t_flag, fm)[0], amp * math.cos(omega * ph), amp * math.sin(omega * ph)
+
+
+@njit(cache=True, inline='always')
 def rhs(t, t_flag, y, dy, sy):
     """Right-hand side dy/dt of eq. 1 with the bearing forces of system ``sy``; writes into ``dy``."""
     n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, bco, bso, defects = sy
@@ -376,18 +388,7 @@ def _rhs(t, t_flag, y, dy, work, n, ABT, MinvT, a_static, a_cos, a_sin, omega, f
     reference-count increment and decrement per array that numba does not prune inside loops
     (measured: +10–20 % time per simulated second).
     """
-    if fm[0] == 0.0:  # steady speed: the common case, no extra work
-        ph = t
-        sf = 1.0
-        ph_flag = t_flag
-        ct = math.cos(omega * t)
-        st = math.sin(omega * t)
-    else:
-        ph, sf = rotation_time(t, fm)
-        ph_flag = rotation_time(t_flag, fm)[0]
-        amp = sf * sf  # imbalance force ~ Omega(t)^2
-        ct = amp * math.cos(omega * ph)
-        st = amp * math.sin(omega * ph)
+    ph, sf, ph_flag, ct, st = _shaft_phase(t, t_flag, omega, fm)
     # the accelerations accumulate in ``work`` (w >= n entries, the padding stays 0): the same
     # operations in the same order per row as a sweep over n, on whole SIMD vectors (measured:
     # the linear part 1.7x faster than sweeping n = 14 columns into dy)
@@ -432,18 +433,7 @@ def rhs_unpadded(t, t_flag, y, dy, sy):
     the padded accumulator of :func:`_rhs`): the reference the tests compare :func:`rhs` with, bit
     for bit, and the baseline of ``benchmarks/bench_integrators.py``."""
     n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, bco, bso, defects = sy
-    if fm[0] == 0.0:
-        ph = t
-        sf = 1.0
-        ph_flag = t_flag
-        ct = math.cos(omega * t)
-        st = math.sin(omega * t)
-    else:
-        ph, sf = rotation_time(t, fm)
-        ph_flag = rotation_time(t_flag, fm)[0]
-        amp = sf * sf
-        ct = amp * math.cos(omega * ph)
-        st = amp * math.sin(omega * ph)
+    ph, sf, ph_flag, ct, st = _shaft_phase(t, t_flag, omega, fm)
     for i in range(n):
         dy[i] = y[n + i]
         dy[n + i] = a_static[i] + a_cos[i] * ct + a_sin[i] * st
@@ -575,18 +565,7 @@ def _acc_rows(t, t_flag, y, out_dofs, acc, k, n, ABT, MinvT, a_static, a_cos, a_
     written to ``acc[:, k]``: the same operations in the same order as :func:`_rhs`, on those rows
     only.  Bearing b's force is computed where ``need[b]`` (:func:`_bearings_needed`): where M^-1
     couples it to an output DOF; the others add exact zeros in :func:`_rhs`."""
-    if fm[0] == 0.0:
-        ph = t
-        sf = 1.0
-        ph_flag = t_flag
-        ct = math.cos(omega * t)
-        st = math.sin(omega * t)
-    else:
-        ph, sf = rotation_time(t, fm)
-        ph_flag = rotation_time(t_flag, fm)[0]
-        amp = sf * sf
-        ct = amp * math.cos(omega * ph)
-        st = amp * math.sin(omega * ph)
+    ph, sf, ph_flag, ct, st = _shaft_phase(t, t_flag, omega, fm)
     nch = out_dofs.shape[0]
     for c in range(nch):
         i = out_dofs[c]
