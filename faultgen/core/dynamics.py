@@ -94,6 +94,8 @@ from typing import NamedTuple
 
 import numpy as np
 from numba import njit
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 #: Defect kinds (the ``kind`` field of a defect record).
 DEFECT_NONE, DEFECT_OUTER, DEFECT_INNER, DEFECT_BALL = 0, 1, 2, 3
@@ -143,6 +145,31 @@ class System(NamedTuple):
     bco: np.ndarray
     bso: np.ndarray
     defects: np.ndarray
+
+
+@intrinsic
+def _borrowed(typingctx, arr):
+    """The array ``arr`` without its memory-info pointer: numba's reference counting of the result
+    compiles to nothing.  Only for arrays held by a caller for as long as the result is used (a
+    kernel's own arguments).
+
+    Why: numba increments and decrements (atomically) the count of every array a variable takes
+    or an inlined call receives, and its pruning pass cannot pair them across the branches of the
+    contact kernel; measured on the adaptive integrator, 60 % of the time went to ``NRT_incref`` /
+    ``NRT_decref``, and the same steps on borrowed arrays ran 1.85x faster, bit-identical."""
+    def codegen(context, builder, sig, args):
+        ary = context.make_array(sig.args[0])(context, builder, value=args[0])
+        ary.meminfo = cgutils.get_null_value(ary.meminfo.type)
+        return ary._getvalue()
+    return arr(arr), codegen
+
+
+@njit(cache=True, inline='always')
+def _borrowed_system(sy):
+    """``sy`` with every array :func:`_borrowed` (the caller holds ``sy``)."""
+    return System(sy.n, _borrowed(sy.ABT), _borrowed(sy.MinvT), _borrowed(sy.a_static), _borrowed(sy.a_cos),
+                  _borrowed(sy.a_sin), sy.omega, _borrowed(sy.fm), _borrowed(sy.bearings), _borrowed(sy.boff),
+                  _borrowed(sy.bco), _borrowed(sy.bso), _borrowed(sy.defects))
 
 
 def _f64(a, ndim):
@@ -662,6 +689,7 @@ FD_REL_STEP = np.finfo(np.float64).eps ** 0.5
 @njit(cache=True)
 def static_residual(u, M, sy):
     """M dv/dt at displacement ``u``, velocity 0, t = 0: the static-equilibrium residual [N]."""
+    sy = _borrowed_system(sy)
     n = sy.n
     y = np.zeros(2 * n)
     for i in range(n):
@@ -713,28 +741,38 @@ def integrate_rk4(y0, t0, h, n_steps, t_out0, dt_out, n_out, out_dofs, div_limit
     t_out0 + k dt_out are cubic-Hermite interpolated between steps; acceleration is the
     right-hand side evaluated there.  The defect switch is evaluated at each stage time.
     """
-    n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, bco, bso, defects = sy
+    nch = out_dofs.shape[0]
+    disp = np.zeros((nch, n_out))
+    acc = np.zeros((nch, n_out))
+    scratch = np.empty((10, 2 * sy.n))
+    work = np.empty(sy.ABT.shape[1])
+    status, steps = _rk4_steps(y0, t0, h, n_steps, t_out0, dt_out, n_out, out_dofs, div_limit, sy, disp, acc,
+                               scratch, work)
+    return disp, acc, status, steps
 
-    work = np.empty(ABT.shape[1])
+
+@njit(cache=True)
+def _rk4_steps(y0, t0, h, n_steps, t_out0, dt_out, n_out, out_dofs, div_limit, sy, disp, acc, scratch, work):
+    """The step loop of :func:`integrate_rk4` on :func:`_borrowed` arrays; returns (status, steps)."""
+    sy = _borrowed_system(sy)
+    n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, bco, bso, defects = sy
+    y0 = _borrowed(y0)
+    out_dofs = _borrowed(out_dofs)
+    disp = _borrowed(disp)
+    acc = _borrowed(acc)
+    scratch = _borrowed(scratch)
+    work = _borrowed(work)
 
     def f(tt, tt_flag, yy, out):  # the right-hand side on the unpacked system (see _rhs)
         _rhs(tt, tt_flag, yy, out, work, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, bco, bso,
              defects)
 
     m = 2 * n
-    y = y0.copy()
-    k1 = np.empty(m)
-    k2 = np.empty(m)
-    k3 = np.empty(m)
-    k4 = np.empty(m)
-    yt = np.empty(m)
-    y_new = np.empty(m)
-    f_new = np.empty(m)
-    ytmp = np.empty(m)
-    ftmp = np.empty(m)
+    y, k1, k2, k3, k4 = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4]
+    yt, y_new, f_new, ytmp, ftmp = scratch[5], scratch[6], scratch[7], scratch[8], scratch[9]
+    for i in range(m):
+        y[i] = y0[i]
     nch = out_dofs.shape[0]
-    disp = np.zeros((nch, n_out))
-    acc = np.zeros((nch, n_out))
     t = t0
     f(t, t, y, k1)
     k = 0
@@ -759,7 +797,7 @@ def integrate_rk4(y0, t0, h, n_steps, t_out0, dt_out, n_out, out_dofs, div_limit
             y_new[i] = y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         t_new = t0 + (step + 1) * h
         if _diverged(y_new, n, div_limit):
-            return disp, acc, 1, step + 1
+            return 1, step + 1
         f(t_new, t_new, y_new, f_new)
         k = _emit(t, h, y, k1, y_new, f_new, t + 0.5 * h, k, t_out0, dt_out, n_out, out_dofs, disp, acc,
                   ytmp, ftmp, sy)
@@ -767,7 +805,7 @@ def integrate_rk4(y0, t0, h, n_steps, t_out0, dt_out, n_out, out_dofs, div_limit
             y[i] = y_new[i]
             k1[i] = f_new[i]
         t = t_new
-    return disp, acc, 0, n_steps
+    return 0, n_steps
 
 
 # Dormand–Prince 5(4) tableau
@@ -794,31 +832,45 @@ def integrate_dopri(y0, t0, t_end, t_out0, dt_out, n_out, out_dofs, rtol, atol, 
     switch is frozen at the step midpoint.  Error norm: RMS of e_i / (atol_i + rtol |y_i|).
     Returns (disp, acc, status, accepted_steps, rejected_steps).
     """
-    n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, bco, bso, defects = sy
+    nch = out_dofs.shape[0]
+    disp = np.zeros((nch, n_out))
+    acc = np.zeros((nch, n_out))
+    scratch = np.empty((12, 2 * sy.n))
+    work = np.empty(sy.ABT.shape[1])
+    need = _bearings_needed(out_dofs, sy.bearings, sy.MinvT)
+    status, accepted, rejected = _dopri_steps(y0, t0, t_end, t_out0, dt_out, n_out, out_dofs, rtol, atol, h_init,
+                                              h_max, h_min, events, max_steps, div_limit, sy, emit_mode, disp, acc,
+                                              scratch, work, need)
+    return disp, acc, status, accepted, rejected
 
-    work = np.empty(ABT.shape[1])
+
+@njit(cache=True)
+def _dopri_steps(y0, t0, t_end, t_out0, dt_out, n_out, out_dofs, rtol, atol, h_init, h_max, h_min, events,
+                 max_steps, div_limit, sy, emit_mode, disp, acc, scratch, work, need):
+    """The step loop of :func:`integrate_dopri`, which allocates its output and scratch arrays and
+    holds them: here every array is :func:`_borrowed`.  Returns (status, accepted, rejected)."""
+    sy = _borrowed_system(sy)
+    n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, bco, bso, defects = sy
+    y0 = _borrowed(y0)
+    out_dofs = _borrowed(out_dofs)
+    atol = _borrowed(atol)
+    events = _borrowed(events)
+    disp = _borrowed(disp)
+    acc = _borrowed(acc)
+    scratch = _borrowed(scratch)
+    work = _borrowed(work)
+    need = _borrowed(need)
 
     def f(tt, tt_flag, yy, out):  # the right-hand side on the unpacked system (see _rhs)
         _rhs(tt, tt_flag, yy, out, work, n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, bco, bso,
              defects)
 
     m = 2 * n
-    y = y0.copy()
-    k1 = np.empty(m)
-    k2 = np.empty(m)
-    k3 = np.empty(m)
-    k4 = np.empty(m)
-    k5 = np.empty(m)
-    k6 = np.empty(m)
-    k7 = np.empty(m)
-    yt = np.empty(m)
-    y_new = np.empty(m)
-    ytmp = np.empty(m)
-    ftmp = np.empty(m)
+    y, k1, k2, k3, k4, k5 = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4], scratch[5]
+    k6, k7, yt, y_new, ytmp, ftmp = scratch[6], scratch[7], scratch[8], scratch[9], scratch[10], scratch[11]
+    for i in range(m):
+        y[i] = y0[i]
     nch = out_dofs.shape[0]
-    disp = np.zeros((nch, n_out))
-    acc = np.zeros((nch, n_out))
-    need = _bearings_needed(out_dofs, bearings, MinvT)
     n_ev = events.shape[0]
     ev = 0
     t = t0
@@ -837,7 +889,7 @@ def integrate_dopri(y0, t0, t_end, t_out0, dt_out, n_out, out_dofs, rtol, atol, 
     rejected = 0
     while t < t_end:
         if accepted + rejected >= max_steps:
-            return disp, acc, 3, accepted, rejected
+            return 3, accepted, rejected
         hit = False
         t_target = t_end
         if ev < n_ev and events[ev] < t_end:
@@ -876,11 +928,11 @@ def integrate_dopri(y0, t0, t_end, t_out0, dt_out, n_out, out_dofs, rtol, atol, 
             err += e * e
         err = math.sqrt(err / m)
         if not (err == err):  # NaN
-            return disp, acc, 1, accepted, rejected
+            return 1, accepted, rejected
         if err <= 1.0:
             t_new = t_target if hit_now else t + h
             if _diverged(y_new, n, div_limit):
-                return disp, acc, 1, accepted, rejected
+                return 1, accepted, rejected
             if emit_mode == EMIT_DENSE:
                 k = _emit_dense_rhs(t, t_new - t, y, k1, k3, k4, k5, k6, k7, tf, k, t_out0, dt_out, n_out, out_dofs,
                                     disp, acc, ytmp, need, sy)
@@ -912,5 +964,5 @@ def integrate_dopri(y0, t0, t_end, t_out0, dt_out, n_out, out_dofs, rtol, atol, 
             rejected += 1
             h = h * max(0.1, 0.9 * err ** -0.2)
             if h < h_min:
-                return disp, acc, 2, accepted, rejected
-    return disp, acc, 0, accepted, rejected
+                return 2, accepted, rejected
+    return 0, accepted, rejected
