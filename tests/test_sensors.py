@@ -258,3 +258,40 @@ def test_comb_jitter_keeps_the_line_power_and_smears_the_envelope_lines():
         assert near[band].mean() < 0.4
         assert X[near & band].sum() / X[band].sum() > 0.95
     assert ratios[0.0] > 5 * ratios[0.01]
+
+
+def test_comb_bin_power_matches_spreading_each_line_bin_by_bin():
+    """The jittered comb draws one complex Gaussian per covered bin with the summed power of the
+    lines over it (:func:`sensors._comb_bin_power`): equal, bin for bin, to spreading every line's
+    power over its 2 half + 1 bins one at a time (the edges piling onto bins 1 and last), also
+    where lines overlap; the expected power of the drawn spectrum is that map."""
+    rng = np.random.default_rng(1)
+    last = 1000
+    bins = np.array([1, 2, 5, 500, 503, 998, 1000])
+    half = np.array([3, 0, 2, 10, 6, 4, 6])
+    power = rng.uniform(1.0, 2.0, bins.size)
+    var, covered = sensors._comb_bin_power(bins, half, power, last)
+    ref = np.zeros(last + 1)
+    hit = np.zeros(last + 1, bool)
+    for b, h, p in zip(bins, half, power):
+        for o in range(-h, h + 1):
+            j = min(max(b + o, 1), last)
+            ref[j] += p / (2 * h + 1)
+            hit[j] = True
+    np.testing.assert_allclose(var, ref, rtol=1e-12, atol=1e-15)
+    assert np.array_equal(covered, hit)
+    assert var.sum() == pytest.approx(power.sum(), rel=1e-12)
+    # the drawn comb: mean bin power over many records follows the map (chi-square, 400 draws: 15 %)
+    fs, fr, n = 12000.0, 30.0, 4000
+    acc = np.zeros(n // 2 + 1)
+    for seed in range(400):
+        x = sensors.shaft_comb(n, fs, fr, np.random.default_rng(seed), slope=0.0, jitter=0.02)
+        acc += np.abs(np.fft.rfft(x)) ** 2
+    k = np.arange(sensors.COMB_FIRST_ORDER, int(0.5 * fs / fr) + 1)
+    f = k * fr
+    b = np.clip(np.rint(f * n / fs).astype(int), 1, n // 2)
+    expect, cov = sensors._comb_bin_power(b, np.maximum(np.rint(0.02 * f * n / fs).astype(int), 0), np.ones(k.size),
+                                          n // 2)
+    assert np.all(acc[~cov] < 1e-12 * acc.max())  # rounding of the FFT round trip only
+    ratio = (acc[cov] / acc.sum()) / (expect[cov] / expect.sum())
+    assert np.median(np.abs(ratio - 1.0)) < 0.15

@@ -6,6 +6,7 @@ and units, the same bearing/kinematics columns.
 """
 from __future__ import annotations
 
+import numpy as np
 import pyarrow as pa
 
 SCHEMA_VERSION = 1
@@ -59,6 +60,22 @@ def arrow_type(name: str, value) -> pa.DataType:
     return pa.string()
 
 
+def _signal_array(values, t: pa.DataType) -> pa.Array:
+    """One list column (``t``, float32 items) from per-row arrays or None, built from the
+    concatenated values and their offsets in one go (converting a list of numpy arrays element by
+    element took 0.3 s per 12 one-second recordings)."""
+    lengths = np.array([0 if v is None else len(v) for v in values], dtype=np.int64)
+    offsets = np.zeros(len(values) + 1, dtype=np.int64 if pa.types.is_large_list(t) else np.int32)
+    np.cumsum(lengths, out=offsets[1:])
+    parts = [np.asarray(v).astype(np.float32, copy=False) for v in values if v is not None]
+    flat = np.concatenate(parts) if parts else np.zeros(0, np.float32)
+    mask = None
+    if any(v is None for v in values):
+        mask = pa.array([v is None for v in values], pa.bool_())
+    cls = pa.LargeListArray if pa.types.is_large_list(t) else pa.ListArray
+    return cls.from_arrays(pa.array(offsets), pa.array(flat, pa.float32()), type=t, mask=mask)
+
+
 def rows_to_table(rows: list[dict]) -> pa.Table:
     """Build a pyarrow Table from row dicts (signals as numpy arrays) with schema types.
 
@@ -74,8 +91,7 @@ def rows_to_table(rows: list[dict]) -> pa.Table:
     for name in core + extra + chans:
         t = arrow_type(name, rows[0][name])
         if name in CHANNELS:
-            col = [None if r.get(name) is None else pa.array(r[name], pa.float32()) for r in rows]
-            arr = pa.array([None if c is None else c.to_numpy() for c in col], type=t)
+            arr = _signal_array([r.get(name) for r in rows], t)
         else:
             arr = pa.array([r.get(name) for r in rows], type=t)
         unit = (CHANNELS.get(name) or CORE_COLUMNS.get(name, (None, "")))[0 if name in CHANNELS else 1]

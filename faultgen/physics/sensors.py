@@ -231,18 +231,40 @@ def shaft_comb(n: int, fs: float, fr: float, rng: np.random.Generator, slope: fl
     phase = rng.uniform(0, 2 * np.pi, k.size)
     bins = np.clip(np.rint(f * n / fs).astype(int), 1, n // 2)
     if jitter > 0:  # drawn after the exact comb's draws
-        half = np.maximum(np.rint(jitter * f * n / fs).astype(int), 0)
-        width = 2 * half + 1
-        line = np.repeat(np.arange(k.size), width)
-        offs = np.arange(line.size) - np.repeat(np.cumsum(width) - width, width) - np.repeat(half, width)
-        b = np.clip(bins[line] + offs, 1, n // 2)
-        g = (rng.standard_normal(line.size) + 1j * rng.standard_normal(line.size)) / math.sqrt(2.0)
-        np.add.at(spec, b, amp[line] / np.sqrt(width[line]) * g)
+        var, covered = _comb_bin_power(bins, np.maximum(np.rint(jitter * f * n / fs).astype(int), 0), amp ** 2,
+                                       n // 2)
+        b = np.flatnonzero(covered)
+        g = (rng.standard_normal(b.size) + 1j * rng.standard_normal(b.size)) / math.sqrt(2.0)
+        spec[b] = np.sqrt(var[b]) * g
     else:
         np.add.at(spec, bins, amp * np.exp(1j * phase))
     x = np.fft.irfft(spec, n)
     sd = np.std(x)
     return x / sd if sd > 0 else x
+
+
+def _comb_bin_power(bins, half, power, last):
+    """Mean-square per FFT bin of lines at ``bins`` (1..``last``), line l spread evenly over the
+    ``2 half_l + 1`` bins ``bins_l - half_l .. bins_l + half_l`` with total ``power_l``; a line's
+    bins beyond 1 or ``last`` fall on that edge bin.  Returns (power per bin 0..last, bin is
+    covered).  Where lines overlap their independent complex Gaussian bins add up to one complex
+    Gaussian of the summed power, so :func:`shaft_comb` draws one per covered bin: O(n + lines),
+    not one per (line, bin)."""
+    dens = power / (2 * half + 1)
+    lo, hi = bins - half, bins + half
+    lo_c, hi_c = np.maximum(lo, 1), np.minimum(hi, last)
+    d = np.zeros(last + 2)
+    np.add.at(d, lo_c, dens)
+    np.add.at(d, hi_c + 1, -dens)
+    var = np.maximum(np.cumsum(d[:-1]), 0.0)
+    cnt = np.zeros(last + 2, dtype=np.int64)
+    np.add.at(cnt, lo_c, 1)
+    np.add.at(cnt, hi_c + 1, -1)
+    covered = np.cumsum(cnt[:-1]) > 0
+    var[1] += float(np.sum(np.maximum(1 - lo, 0) * dens))
+    var[last] += float(np.sum(np.maximum(hi - last, 0) * dens))
+    var[~covered] = 0.0
+    return var, covered
 
 
 def quantize(x: np.ndarray, bits: int, headroom: float = 1.25) -> np.ndarray:
