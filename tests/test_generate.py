@@ -77,6 +77,39 @@ def test_same_dataset_whatever_the_jobs_and_backend(ds, recipe, tmp_path):
     assert shard_hashes(m1) == shard_hashes(m3)
 
 
+@pytest.mark.parametrize("part_size", [1, 2])
+def test_shards_simulated_in_parts_are_the_same_bytes(ds, recipe, tmp_path, monkeypatch, part_size):
+    """Shards of 3 recordings simulated in parts of 1 or 2 (the last part shorter), their parts
+    finishing in any order across 2 workers, are the shards of whole-shard parts."""
+    import faultgen.dataset.generate as g
+
+    _, m1 = ds
+    monkeypatch.setattr(g, "PART_SIZE", part_size)
+    plan = g.plan_shards(recipe)[0][0]
+    assert [(lo, hi) for _, lo, hi in g.shard_parts(plan)] == [(lo, min(lo + part_size, 3)) for lo in
+                                                                 range(0, 3, part_size)]
+    m2 = generate(recipe, tmp_path / "p", jobs=2, progress=False, make_card=False)
+    assert shard_hashes(m2) == shard_hashes(m1)
+    assert m2["generation"]["shards_written"] == len(m1["shards"])
+
+
+def test_shard_writer_assembles_parts_arriving_out_of_order(ds, recipe, tmp_path, monkeypatch):
+    import faultgen.dataset.generate as g
+
+    _, m1 = ds
+    monkeypatch.setattr(g, "PART_SIZE", 1)
+    plan = g.plan_shards(recipe)[0][1]
+    (tmp_path / "data").mkdir()
+    writer = g._ShardWriter(recipe, tmp_path, g.build_fingerprint(recipe))
+    writer.expect(plan)
+    parts = [g.simulate_part(recipe.to_dict(), *task) for task in g.shard_parts(plan)]
+    assert writer.add(parts[2]) is None and writer.add(parts[0]) is None  # not complete: nothing written
+    assert not (tmp_path / "data" / plan.filename).exists()
+    entry = writer.add(parts[1])
+    assert entry["rows"] == 3 and entry["file"] == f"data/{plan.filename}"
+    assert entry["sha256"] == shard_hashes(m1)[entry["file"]]
+
+
 def _killed_run(recipe, out, monkeypatch, at_recording):
     """Run generate until recording ``at_recording`` is reached, then 'kill' it (KeyboardInterrupt)."""
     import faultgen.dataset.generate as g

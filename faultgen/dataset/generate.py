@@ -179,16 +179,26 @@ def _plain(d):
     return out
 
 
-def build_shard(recipe_dict: dict, plan: ShardPlan, out_dir: str, build_fp: str) -> dict:
-    """Worker: simulate one shard, write it atomically, then its provenance sidecar. Returns its
-    manifest entry (with the failed recordings, if any; a shard whose every recording failed is
-    not written)."""
-    from faultgen.io.parquet import sha256_file, write_json_atomic, write_rows
+#: Recordings per worker task.  A shard is simulated in parts of this many recordings and written by
+#: the parent once all its parts are in, so the workers share the last shards too: with whole
+#: shards as tasks (a few per split, recordings of 12–48 kHz costing 1–4x) one worker idled while
+#: the other finished, and 2 jobs ran 1.24x faster than 1 on 200 sim2real recordings.
+PART_SIZE = 4
 
+
+def shard_parts(plan: ShardPlan):
+    """(plan, lo, hi): the parts of a shard, recordings ``plan.recordings[lo:hi]``."""
+    n = len(plan.recordings)
+    return [(plan, lo, min(lo + PART_SIZE, n)) for lo in range(0, n, PART_SIZE)]
+
+
+def simulate_part(recipe_dict: dict, plan: ShardPlan, lo: int, hi: int) -> dict:
+    """Worker: the rows of recordings ``plan.recordings[lo:hi]`` (failed ones recorded, a failure
+    retried once with a tighter tolerance); nothing is written here."""
     recipe = Recipe.from_dict(recipe_dict)
     t0 = time.perf_counter()
     rows, failed, retried = [], [], []
-    for i, fault in zip(plan.recordings, plan.faults):
+    for i, fault in zip(plan.recordings[lo:hi], plan.faults[lo:hi]):
         row, fail, was_retried = _simulate_with_retry(recipe, i, fault, plan.split)
         if row is not None:
             rows.append(row)
@@ -196,18 +206,55 @@ def build_shard(recipe_dict: dict, plan: ShardPlan, out_dir: str, build_fp: str)
                 retried.append(int(i))
         else:
             failed.append(fail)
-    t_sim = time.perf_counter() - t0
-    path = Path(out_dir) / "data" / plan.filename
-    entry = {"file": f"data/{plan.filename}", "split": plan.split, "rows": len(rows), "sha256": None,
-             "sim_wall_s": t_sim, "simulated_s": sum(r["duration"] + recipe.dataset["settle_time"] for r in rows),
-             "failed": failed, "retried": retried}
-    if rows:
-        write_rows(rows, path)
-        entry["sha256"] = sha256_file(path)
-    write_json_atomic(path.with_name(SIDECAR.format(name=plan.filename)),
-                      {"build_fingerprint": build_fp, **{k: entry[k] for k in ("file", "rows", "sha256", "failed", "retried")}})
-    entry["total_wall_s"] = time.perf_counter() - t0
-    return entry
+    return {"file": plan.filename, "lo": lo, "hi": hi, "rows": rows, "failed": failed, "retried": retried,
+            "sim_wall_s": time.perf_counter() - t0}
+
+
+class _ShardWriter:
+    """Collects the parts of each shard (in any order) and, once a shard's parts are all in, writes
+    it atomically with its provenance sidecar; returns its manifest entry (with the failed
+    recordings, if any; a shard whose every recording failed is not written)."""
+
+    def __init__(self, recipe: Recipe, out: Path, build_fp: str):
+        self.recipe, self.out, self.build_fp = recipe, out, build_fp
+        self.parts: dict[str, dict] = {}
+        self.plans: dict[str, ShardPlan] = {}
+
+    def expect(self, plan: ShardPlan):
+        self.plans[plan.filename] = plan
+        self.parts[plan.filename] = {}
+
+    def add(self, part: dict) -> dict | None:
+        name = part["file"]
+        got = self.parts[name]
+        got[part["lo"]] = part
+        plan = self.plans[name]
+        if sum(p["hi"] - p["lo"] for p in got.values()) < len(plan.recordings):
+            return None
+        del self.parts[name], self.plans[name]
+        return self._write(plan, [got[lo] for lo in sorted(got)])
+
+    def _write(self, plan: ShardPlan, parts: list) -> dict:
+        from faultgen.io.parquet import sha256_file, write_json_atomic, write_rows
+
+        t0 = time.perf_counter()
+        rows = [r for p in parts for r in p["rows"]]
+        failed = [f for p in parts for f in p["failed"]]
+        retried = [i for p in parts for i in p["retried"]]
+        t_sim = sum(p["sim_wall_s"] for p in parts)
+        path = self.out / "data" / plan.filename
+        entry = {"file": f"data/{plan.filename}", "split": plan.split, "rows": len(rows), "sha256": None,
+                 "sim_wall_s": t_sim,
+                 "simulated_s": sum(r["duration"] + self.recipe.dataset["settle_time"] for r in rows),
+                 "failed": failed, "retried": retried}
+        if rows:
+            write_rows(rows, path)
+            entry["sha256"] = sha256_file(path)
+        write_json_atomic(path.with_name(SIDECAR.format(name=plan.filename)),
+                          {"build_fingerprint": self.build_fp,
+                           **{k: entry[k] for k in ("file", "rows", "sha256", "failed", "retried")}})
+        entry["total_wall_s"] = t_sim + time.perf_counter() - t0
+        return entry
 
 
 def _sha256(path) -> str:
@@ -450,21 +497,28 @@ def _generate(recipe, out, jobs, backend, client, overwrite, progress, make_card
         raise FaultgenError(f"{n_failed[0]} recordings failed in the resumed shards, more than --max-failures "
                             f"{max_failures}")
     rd = recipe.to_dict()
-    todo = (p for p in planner if p.filename not in done_names)
+    writer = _ShardWriter(recipe, out, bfp)
+
+    def parts():  # every part of every shard to do, in shard order
+        for p in planner:
+            if p.filename not in done_names:
+                writer.expect(p)
+                yield from shard_parts(p)
+
     bar = tqdm(total=n_total, initial=n_done, unit="rec", desc=f"generate {recipe.dataset['name']}",
                disable=not progress, smoothing=0.1, dynamic_ncols=True)
     try:
-        if True:  # the todo generator is empty when everything was resumed
+        if True:  # parts() is empty when everything was resumed
             if backend == "sequential" or (jobs == 1 and backend == "loky"):
-                results = (build_shard(rd, p, str(out), bfp) for p in todo)
-                _consume(results, entries, bar, n_failed, max_failures)
+                results = (simulate_part(rd, *task) for task in parts())
+                _consume(results, writer, entries, bar, n_failed, max_failures)
             elif backend == "loky":
-                tasks = (joblib.delayed(build_shard)(rd, p, str(out), bfp) for p in todo)
+                tasks = (joblib.delayed(simulate_part)(rd, *task) for task in parts())
                 par = joblib.Parallel(n_jobs=jobs, backend="loky", return_as="generator_unordered")
-                _consume(par(tasks), entries, bar, n_failed, max_failures)
+                _consume(par(tasks), writer, entries, bar, n_failed, max_failures)
             else:
-                tasks = (joblib.delayed(build_shard)(rd, p, str(out), bfp) for p in todo)
-                _run_dask(tasks, jobs, client, entries, bar, n_failed, max_failures)
+                tasks = (joblib.delayed(simulate_part)(rd, *task) for task in parts())
+                _run_dask(tasks, jobs, client, writer, entries, bar, n_failed, max_failures)
     finally:
         bar.close()
     wall = time.perf_counter() - t0
@@ -511,17 +565,20 @@ def _resume_problem(shard: Path, sidecar: Path, bfp: str, n_planned: int) -> str
     return None
 
 
-def _consume(results, entries, bar, n_failed, max_failures):
-    for e in results:
-        entries.append(e)
-        bar.update(e["rows"] + len(e["failed"]))
-        if e.get("sim_wall_s") and e["total_wall_s"] > 0:
-            bar.set_postfix(sim_s_per_wall_s=f"{e['simulated_s'] / e['total_wall_s']:.1f}")
-        n_failed[0] += len(e["failed"])
+def _consume(results, writer, entries, bar, n_failed, max_failures):
+    """Feed the parts to ``writer`` as they come in; one manifest entry per shard written."""
+    for part in results:
+        bar.update(len(part["rows"]) + len(part["failed"]))
+        e = writer.add(part)
+        if e is not None:
+            entries.append(e)
+            if e.get("sim_wall_s") and e["total_wall_s"] > 0:
+                bar.set_postfix(sim_s_per_wall_s=f"{e['simulated_s'] / e['total_wall_s']:.1f}")
+        n_failed[0] += len(part["failed"])
         if max_failures is not None and n_failed[0] > max_failures:
             if hasattr(results, "close"):
                 results.close()
-            f = e["failed"][-1]
+            f = part["failed"][-1]
             raise FaultgenError(
                 f"aborted: {n_failed[0]} recordings failed to simulate, more than --max-failures {max_failures} "
                 f"(last: {f['recording_id']}: {f['reason']}); the {len(entries)} finished shards are kept, "
@@ -543,7 +600,7 @@ def _connect_scheduler(scheduler: str):
                             f"({type(e).__name__}{': ' + msg if msg else ''}); is it a Dask scheduler?") from None
 
 
-def _run_dask(tasks, jobs, client, entries, bar, n_failed, max_failures):
+def _run_dask(tasks, jobs, client, writer, entries, bar, n_failed, max_failures):
     import joblib
     from dask.distributed import Client, LocalCluster
 
@@ -554,7 +611,7 @@ def _run_dask(tasks, jobs, client, entries, bar, n_failed, max_failures):
     try:
         with joblib.parallel_config(backend="dask"):
             par = joblib.Parallel(n_jobs=-1, return_as="generator_unordered")
-            _consume(par(tasks), entries, bar, n_failed, max_failures)
+            _consume(par(tasks), writer, entries, bar, n_failed, max_failures)
     finally:
         if cluster is not None:  # a client of the user's scheduler is closed by generate()
             client.close()
