@@ -2,7 +2,7 @@
 tree first on PYTHONPATH (fresh output folder, no card); prints one JSON line with the wall time,
 simulated seconds per wall second and the shard checksums.
 
-    _gen_timing.py RECIPE N JOBS
+    _gen_timing.py RECIPE N JOBS     (RECIPE: a name in the tree's datasets/, or a path to a .toml)
 """
 import json
 import sys
@@ -15,7 +15,9 @@ from faultgen.dataset.generate import generate
 from faultgen.dataset.recipe import Recipe
 
 recipe_name, n, jobs = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
-recipe = Recipe.load(Path(faultgen.__file__).resolve().parents[1] / "datasets" / f"{recipe_name}.toml")
+path = Path(recipe_name) if recipe_name.endswith(".toml") else \
+    Path(faultgen.__file__).resolve().parents[1] / "datasets" / f"{recipe_name}.toml"
+recipe = Recipe.load(path)
 recipe = recipe.with_overrides(recordings=n)
 with tempfile.TemporaryDirectory() as d:
     t0 = time.perf_counter()

@@ -1,10 +1,11 @@
 """Generation throughput (1 vs 2 jobs), end to end against the baseline commit, and DataLoader
 throughput (0 vs 2 workers).
 
-    .venv/bin/python benchmarks/bench_generate.py [--recordings 64] [--e2e 40] [--scaling 200] [--baseline 77a5289]
+    .venv/bin/python benchmarks/bench_generate.py [--recordings 64] [--e2e 200] [--scaling 200] [--baseline 77a5289]
 
-End to end: ``generate`` of the first ``--e2e`` recordings of the sim2real recipe, this tree and the
-baseline commit in alternating subprocesses (process start-up, numba cache load, equilibrium,
+End to end: ``generate`` of the first ``--e2e`` recordings of the baseline commit's sim2real recipe
+(the same work for both; this tree's recipe adds background components, timed on its own after),
+this tree and the baseline commit in alternating subprocesses (process start-up, numba cache load, equilibrium,
 integration, measurement chain, decimation, Parquet), simulated seconds per wall second with 1 and
 2 jobs (goal: >= 2x the baseline), and whether 1 and 2 jobs give the same shard bytes.  Scaling:
 this tree, ``--scaling`` sim2real recordings, 1 vs 2 jobs (goal: >= 1.8x).
@@ -25,7 +26,7 @@ from faultgen.dataset.recipe import Recipe
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--recordings", type=int, default=64)
-    p.add_argument("--e2e", type=int, default=40, help="sim2real recordings for the baseline comparison (0: skip)")
+    p.add_argument("--e2e", type=int, default=200, help="sim2real recordings for the baseline comparison (0: skip)")
     p.add_argument("--scaling", type=int, default=200, help="sim2real recordings for 1 vs 2 jobs (0: skip)")
     p.add_argument("--baseline", default=None, help="commit to compare with (default: baseline.DEFAULT_BASELINE)")
     a = p.parse_args(argv)
@@ -34,16 +35,22 @@ def main(argv=None):
     if a.e2e:
         commit = a.baseline or bl.DEFAULT_BASELINE
         trees = {"baseline": bl.checkout(commit), "this tree": bl.ROOT}
+        # the same work on both trees: the baseline's sim2real recipe (this tree's recipe adds
+        # background components that the baseline cannot simulate)
+        same_recipe = str(trees["baseline"] / "datasets" / "sim2real.toml")
         for name, path in trees.items():  # build / load each tree's numba cache outside the timings
-            bl.run(path, "_gen_timing.py", "sim2real", 2, 1)
-        res = {jobs: bl.best_of(trees, "_gen_timing.py", ("sim2real", a.e2e, jobs), 2, "wall_s") for jobs in (1, 2)}
+            bl.run(path, "_gen_timing.py", same_recipe, 2, 1)
+        res = {jobs: bl.best_of(trees, "_gen_timing.py", (same_recipe, a.e2e, jobs), 2, "wall_s") for jobs in (1, 2)}
         for jobs in (1, 2):
             b, c = res[jobs]["baseline"]["sim_s_per_wall_s"], res[jobs]["this tree"]["sim_s_per_wall_s"]
-            print(f"sim2real, {a.e2e} recordings, jobs={jobs}: baseline {commit} {b:.2f} simulated s per wall s, "
-                  f"this tree {c:.2f}: {c / b:.2f}x (alternating subprocesses, best of 2)")
+            print(f"sim2real recipe of {commit}, {a.e2e} recordings, jobs={jobs}: baseline {b:.2f} simulated s per "
+                  f"wall s, this tree {c:.2f}: {c / b:.2f}x (alternating subprocesses, best of 2)")
         same = res[1]["this tree"]["sha256"] == res[2]["this tree"]["sha256"]
         print(f"GOAL end-to-end sim2real >= 2x baseline: {res[2]['this tree']['sim_s_per_wall_s'] / res[2]['baseline']['sim_s_per_wall_s']:.2f}x "
               f"with 2 jobs; same shard bytes with 1 and 2 jobs: {same}")
+        now = bl.run(bl.ROOT, "_gen_timing.py", "sim2real", a.e2e, 2)
+        print(f"this tree's own sim2real recipe (fault elsewhere, comb jitter), {a.e2e} recordings, jobs=2: "
+              f"{now['sim_s_per_wall_s']:.2f} simulated s per wall s")
     if a.scaling:
         r1 = bl.run(bl.ROOT, "_gen_timing.py", "sim2real", a.scaling, 1)
         r2 = bl.run(bl.ROOT, "_gen_timing.py", "sim2real", a.scaling, 2)

@@ -650,7 +650,7 @@ def acc_rows(t, t_flag, y, out_dofs, sy):
     return acc[:, 0]
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')  # inlined into the step loop: a call per step measured 18 % of the core
 def _emit_dense_rhs(t0, h, y0, k1, k3, k4, k5, k6, k7, t_flag, k, t_out0, dt_out, n_out, out_dofs, disp, acc,
                     ytmp, need, sy):
     """Write every output sample in (t0, t0+h]: state from the continuous extension, acceleration
