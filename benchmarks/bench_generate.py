@@ -52,10 +52,15 @@ def main(argv=None):
         print(f"this tree's own sim2real recipe (fault elsewhere, comb jitter), {a.e2e} recordings, jobs=2: "
               f"{now['sim_s_per_wall_s']:.2f} simulated s per wall s")
     if a.scaling:
-        r1 = bl.run(bl.ROOT, "_gen_timing.py", "sim2real", a.scaling, 1)
-        r2 = bl.run(bl.ROOT, "_gen_timing.py", "sim2real", a.scaling, 2)
+        r1, r2 = {}, {}
+        for _ in range(2):  # alternating, best of 2: the machine's load drifts between runs
+            for jobs, best in ((1, r1), (2, r2)):
+                r = bl.run(bl.ROOT, "_gen_timing.py", "sim2real", a.scaling, jobs)
+                if not best or r["wall_s"] < best["wall_s"]:
+                    best.update(r)
         print(f"GOAL scaling, sim2real {a.scaling} recordings: 1 job {r1['wall_s']:.1f} s, 2 jobs {r2['wall_s']:.1f} s: "
-              f"{r1['wall_s'] / r2['wall_s']:.2f}x (goal 1.8x); same bytes: {r1['sha256'] == r2['sha256']}")
+              f"{r1['wall_s'] / r2['wall_s']:.2f}x (goal 1.8x; alternating, best of 2); "
+              f"same bytes: {r1['sha256'] == r2['sha256']}")
     if not a.recordings:
         return
     recipe = Recipe.load(Path(__file__).resolve().parents[1] / "datasets" / "default.toml").with_overrides(
