@@ -178,6 +178,16 @@ def test_build_fingerprint_includes_code_version(recipe, monkeypatch):
     assert build_fingerprint(recipe) != a
 
 
+def test_build_fingerprint_includes_the_source(recipe, monkeypatch):
+    """Other code at the same version number writes other shards: they are not resumed."""
+    import faultgen.dataset.generate as g
+
+    a = g.build_fingerprint(recipe)
+    assert g.source_digest() == g.source_digest.__wrapped__()  # cached, and a pure function of the files
+    monkeypatch.setattr(g, "source_digest", lambda: "0" * 16)
+    assert g.build_fingerprint(recipe) != a
+
+
 def test_never_overwrites_without_flag(ds, recipe):
     out, _ = ds
     before = {p: p.stat().st_mtime_ns for p in (out / "data").glob("*.parquet")}

@@ -260,3 +260,30 @@ def test_import_shared_realdata(realdata):
     assert by[105]["fault"] == "inner" and by[105]["fault_size_in"] == pytest.approx(0.007)
     assert by[222]["fault"] == "ball" and by[222]["fault_size_in"] == pytest.approx(0.021)
     assert mfpt[0]["label"] == -1 and mfpt[0]["fs"] == 48828.0
+
+
+def test_tracks_reuse_a_dataset_only_from_this_code(tmp_path):
+    """make sim2real regenerates a dataset whose manifest is older than the recipe or was written by
+    other code (build fingerprint); it reuses one written by this code for this recipe."""
+    import json
+    import os
+
+    from faultgen.dataset.generate import build_fingerprint
+    from faultgen.dataset.recipe import Recipe
+    from models.sim2real.tracks import _dataset_stale
+
+    root = Path(__file__).resolve().parents[1]
+    recipe = tmp_path / "r.toml"
+    recipe.write_bytes((root / "datasets" / "sim2real.toml").read_bytes())
+    man = tmp_path / "manifest.json"
+    assert _dataset_stale(man, recipe)  # none yet
+    man.write_text(json.dumps({"build_fingerprint": build_fingerprint(Recipe.load(recipe))}))
+    assert not _dataset_stale(man, recipe)
+    man.write_text(json.dumps({"build_fingerprint": "0" * 16}))  # other code or recipe
+    assert _dataset_stale(man, recipe)
+    man.write_text("{not json")
+    assert _dataset_stale(man, recipe)
+    man.write_text(json.dumps({"build_fingerprint": build_fingerprint(Recipe.load(recipe))}))
+    t = man.stat().st_mtime
+    os.utime(recipe, (t + 10, t + 10))  # recipe edited after the dataset
+    assert _dataset_stale(man, recipe)

@@ -16,6 +16,7 @@ temp files, sidecars); anything else is refused with a message naming it, with o
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
@@ -40,12 +41,25 @@ MIN_RTOL = 1e-12
 
 
 def build_fingerprint(recipe: Recipe) -> str:
-    """Recipe fingerprint + faultgen version + row-schema version: what a resumed shard must match."""
+    """Recipe fingerprint + faultgen version + digest of faultgen's source + row-schema version:
+    what a resumed shard (and a reused dataset) must match — a shard written by other code is
+    regenerated, even at the same version number."""
     from faultgen import __version__
     from faultgen.io.schema import SCHEMA_VERSION
 
-    text = json.dumps({"recipe": recipe.fingerprint(), "faultgen": __version__, "schema": SCHEMA_VERSION})
+    text = json.dumps({"recipe": recipe.fingerprint(), "faultgen": __version__, "source": source_digest(),
+                       "schema": SCHEMA_VERSION})
     return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+@functools.lru_cache(maxsize=1)
+def source_digest() -> str:
+    """sha256 of faultgen's Python source (every ``*.py`` of the package, by relative path)."""
+    root = Path(__file__).resolve().parents[1]
+    h = hashlib.sha256()
+    for p in sorted(root.rglob("*.py")):
+        h.update(p.relative_to(root).as_posix().encode() + b"\0" + p.read_bytes() + b"\0")
+    return h.hexdigest()[:16]
 
 
 @dataclass(frozen=True)

@@ -89,10 +89,28 @@ def _stale(target: Path, *sources: Path) -> bool:
     return not target.is_file() or any(s.stat().st_mtime > target.stat().st_mtime for s in sources)
 
 
+def _dataset_stale(manifest: Path, recipe: Path, *deps: Path) -> bool:
+    """Regenerate unless ``manifest`` is newer than the recipe (and ``deps``) *and* was written by
+    this code for this recipe (the build fingerprint: recipe, faultgen version and source, schema),
+    so a dataset of older code is never reused."""
+    if _stale(manifest, recipe, *deps):
+        return True
+    from faultgen.dataset.generate import build_fingerprint
+    from faultgen.dataset.recipe import Recipe
+    from faultgen.errors import FaultgenError
+    from faultgen.io.parquet import read_json
+
+    try:
+        m = read_json(manifest)
+        return not isinstance(m, dict) or m.get("build_fingerprint") != build_fingerprint(Recipe.load(recipe))
+    except FaultgenError:
+        return True
+
+
 def _task(run: Runner, track, task, recipe: Path, out: Path, realdata: Path, jobs: int, datasets: Path,
           deps=()) -> dict:
     ds = datasets / recipe.stem  # the derived recipe of the calibrated track is <stem>_calibrated.toml
-    if _stale(ds / "manifest.json", recipe, *deps):
+    if _dataset_stale(ds / "manifest.json", recipe, *deps):
         run(f"{track}/{task} generate", "generate", recipe, "--out", ds, "--jobs", jobs, "--overwrite", "--quiet")
     rdir = out / track / task
     run(f"{track}/{task} train", "train", "--data", ds, "--model", "all", "--prewhiten",
