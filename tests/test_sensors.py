@@ -295,3 +295,13 @@ def test_comb_bin_power_matches_spreading_each_line_bin_by_bin():
     assert np.all(acc[~cov] < 1e-12 * acc.max())  # rounding of the FFT round trip only
     ratio = (acc[cov] / acc.sum()) / (expect[cov] / expect.sum())
     assert np.median(np.abs(ratio - 1.0)) < 0.15
+
+
+@pytest.mark.parametrize("f, phase, n, fs", [(30.0, 0.3, 96000, 96000.0), (12345.6, 5.9, 100001, 48000.0),
+                                             (0.0, 1.0, 10, 12000.0), (5990.0, 0.0, 1023, 12000.0)])
+def test_sine_by_blocks_equals_the_sine(f, phase, n, fs):
+    """sensors.sine (block tables of complex exponentials) = np.sin of the same argument, to the
+    rounding of an argument of up to 2 pi f n / fs ~ 1e5 rad (a few 1e-11), any n."""
+    x = sensors.sine(f, phase, n, fs)
+    assert x.shape == (n,)
+    np.testing.assert_allclose(x, np.sin(2 * math.pi * f * np.arange(n) / fs + phase), rtol=0, atol=1e-10)

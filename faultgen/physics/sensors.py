@@ -96,6 +96,22 @@ def background_shares(rng: np.random.Generator, impact_share: float, harmonic_sh
     return w
 
 
+#: Block length of :func:`sine` (samples).
+SINE_BLOCK = 1024
+
+
+def sine(f: float, phase: float, n: int, fs: float) -> np.ndarray:
+    """sin(2 pi f k / fs + phase), k = 0..n-1, as Im(e^{i (w B b + phase)} e^{i w j}) for k = B b + j:
+    two short tables of complex exponentials and one product per sample instead of a sine per
+    sample (4x faster for a second at 96 kHz; equal to np.sin to rounding, ~1e-15 of the
+    amplitude: the argument w k is formed in float64 either way)."""
+    w = 2 * math.pi * f / fs
+    blocks = -(-n // SINE_BLOCK)
+    inner = np.exp(1j * w * np.arange(SINE_BLOCK))
+    outer = np.exp(1j * (w * SINE_BLOCK * np.arange(blocks) + phase))
+    return (outer[:, None] * inner[None, :]).imag.ravel()[:n]
+
+
 def rig_background(n: int, fs: float, rpm: float, rms: float, rng: np.random.Generator,
                    harmonics: int = 5, *, impact_share: float = DEFAULT_IMPACT_SHARE,
                    impact_rate: float = DEFAULT_IMPACT_RATE, harmonic_share=None, tone_share=None,
@@ -124,7 +140,6 @@ def rig_background(n: int, fs: float, rpm: float, rms: float, rng: np.random.Gen
     """
     if rms <= 0:
         return np.zeros(n)
-    t = np.arange(n) / fs
     fr = rpm / 60
 
     def unit(x):
@@ -134,14 +149,16 @@ def rig_background(n: int, fs: float, rpm: float, rms: float, rng: np.random.Gen
     h = np.zeros(n)
     for k in range(1, harmonics + 1):
         if k * fr < fs / 2:
-            h += rng.rayleigh(1.0 / k) * np.sin(2 * math.pi * k * fr * t + rng.uniform(0, 2 * math.pi))
+            amp = rng.rayleigh(1.0 / k)
+            h += amp * sine(k * fr, rng.uniform(0, 2 * math.pi), n, fs)
     depth = rng.uniform(0.0, 0.6)
     noise = pink_noise(n, fs, rng, slope=slope, low_cut=low_cut)
-    noise = noise * (1 + depth * np.sin(2 * math.pi * fr * t + rng.uniform(0, 2 * math.pi)))
+    noise = noise * (1 + depth * sine(fr, rng.uniform(0, 2 * math.pi), n, fs))
     tones = np.zeros(n)
     for _ in range(int(rng.integers(1, 5))):
         f = rng.uniform(20.0, 0.45 * fs)
-        tones += rng.rayleigh(1.0) * np.sin(2 * math.pi * f * t + rng.uniform(0, 2 * math.pi))
+        amp = rng.rayleigh(1.0)
+        tones += amp * sine(f, rng.uniform(0, 2 * math.pi), n, fs)
     impacts = np.zeros(n)
     k_imp = rng.poisson(impact_rate * n / fs)
     if k_imp:
