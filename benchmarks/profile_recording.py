@@ -3,7 +3,7 @@
     .venv/bin/python benchmarks/profile_recording.py [--recordings 12]
 
 Wraps the stages of :func:`faultgen.physics.simulate.simulate` with timers over the first N
-recordings of datasets/sim2real.toml (after one warm-up recording): static equilibrium (inside
+recordings of datasets/sim2real.toml (after one warm-up recording and write): static equilibrium (inside
 build_system), the rest of build_system, integration, rig background, sensor resonance,
 decimation, the rest (metadata, noise, quantisation); then writing the rows to Parquet, and the
 start-up of a fresh worker process (imports and numba cache load, up to its first recording).
@@ -43,7 +43,9 @@ def main(argv=None):
     a = p.parse_args(argv)
     recipe = Recipe.load(Path(__file__).resolve().parents[1] / "datasets" / "sim2real.toml")
     faults, splits = recipe.classes_and_splits()
-    simulate_recording(recipe, 0, faults[0], splits[0])  # warm-up
+    warm = simulate_recording(recipe, 0, faults[0], splits[0])  # warm-up (numba cache, imports)
+    with tempfile.TemporaryDirectory() as d:  # pyarrow's one-off set-up of the first write (~0.25 s)
+        write_rows([warm], Path(d) / "w.parquet")
     simmod.static_equilibrium = timed("static equilibrium", simmod.static_equilibrium)
     simmod.build_system = timed("build_system (incl. equilibrium)", simmod.build_system)
     simmod.integrate = timed("integration", simmod.integrate)
