@@ -551,25 +551,36 @@ def _dense_dw(th, p):
     return p[0] + th * (2.0 * p[1] + th * (3.0 * p[2] + th * 4.0 * p[3]))
 
 
+@njit(cache=True, inline='always')
+def _dense_weights(th):
+    """Weights of stages 1, 3, 4, 5, 6, 7 in the continuous extension at fraction ``th`` of the step
+    (:func:`_dense_w`; the state is y0 + h sum_j w_j k_j)."""
+    return (_dense_w(th, _P1), _dense_w(th, _P3), _dense_w(th, _P4), _dense_w(th, _P5), _dense_w(th, _P6),
+            _dense_w(th, _P7))
+
+
+@njit(cache=True, inline='always')
+def _sample_fraction(k, t0, h, t_out0, dt_out):
+    """Fraction of the step (t0, t0+h] at output sample k (clamped at 0), or -1.0 when sample k lies
+    past the step's end."""
+    tk = t_out0 + k * dt_out
+    t1 = t0 + h
+    if tk > t1 + 1e-12 * abs(t1):
+        return -1.0
+    th = (tk - t0) / h
+    return th if th >= 0.0 else 0.0
+
+
 @njit(cache=True)
 def _emit_dense(t0, h, y0, k1, k3, k4, k5, k6, k7, k, t_out0, dt_out, n_out, out_dofs, n, disp, acc):
     """Write every output sample in (t0, t0+h] from the continuous extension: displacement from its
     u rows, acceleration from the derivative of its v rows; returns next k."""
-    t1 = t0 + h
     nch = out_dofs.shape[0]
     while k < n_out:
-        tk = t_out0 + k * dt_out
-        if tk > t1 + 1e-12 * abs(t1):
-            break
-        th = (tk - t0) / h
+        th = _sample_fraction(k, t0, h, t_out0, dt_out)
         if th < 0.0:
-            th = 0.0
-        w1 = _dense_w(th, _P1)
-        w3 = _dense_w(th, _P3)
-        w4 = _dense_w(th, _P4)
-        w5 = _dense_w(th, _P5)
-        w6 = _dense_w(th, _P6)
-        w7 = _dense_w(th, _P7)
+            break
+        w1, w3, w4, w5, w6, w7 = _dense_weights(th)
         d1 = _dense_dw(th, _P1)
         d3 = _dense_dw(th, _P3)
         d4 = _dense_dw(th, _P4)
@@ -657,21 +668,14 @@ def _emit_dense_rhs(t0, h, y0, k1, k3, k4, k5, k6, k7, t_flag, k, t_out0, dt_out
     from :func:`_acc_rows` at that state; returns next k."""
     n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff, bco, bso, defects = sy
     m = 2 * n
-    t1 = t0 + h
     nch = out_dofs.shape[0]
     while k < n_out:
-        tk = t_out0 + k * dt_out
-        if tk > t1 + 1e-12 * abs(t1):
-            break
-        th = (tk - t0) / h
+        th = _sample_fraction(k, t0, h, t_out0, dt_out)
         if th < 0.0:
-            th = 0.0
-        w1 = h * _dense_w(th, _P1)
-        w3 = h * _dense_w(th, _P3)
-        w4 = h * _dense_w(th, _P4)
-        w5 = h * _dense_w(th, _P5)
-        w6 = h * _dense_w(th, _P6)
-        w7 = h * _dense_w(th, _P7)
+            break
+        tk = t_out0 + k * dt_out
+        w1, w3, w4, w5, w6, w7 = _dense_weights(th)
+        w1, w3, w4, w5, w6, w7 = h * w1, h * w3, h * w4, h * w5, h * w6, h * w7
         for i in range(m):
             ytmp[i] = y0[i] + (w1 * k1[i] + w3 * k3[i] + w4 * k4[i] + w5 * k5[i] + w6 * k6[i] + w7 * k7[i])
         for c in range(nch):
