@@ -255,6 +255,11 @@ PARAMETERS: dict[str, Parameter] = {p.name: p for p in [
     P("background_comb_jitter", "measurement", "float", 0.0,
       "relative width of each shaft-order comb line (0 = exact, phase-locked orders; > 0: lines of "
       "independent sources that wander, f_k (1 +- jitter))", low=0.0, high=0.05),
+    # -- a rotating load at the test bearing (faultgen.physics.simulate.build_system) -----------------
+    P("rotating_load_ratio", "operating", "float", 0.0,
+      "load rotating at the shaft rate at the test bearing (a coupling's or overhung part's imbalance, "
+      "misalignment), amplitude as a fraction of its static load (radial load + half the rotor weight)",
+      low=0.0, high=10.0),
 ]}
 del P
 

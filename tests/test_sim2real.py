@@ -196,8 +196,16 @@ def test_evaluate_real_writes_report_and_groups(evaluated, sim_run):
                 assert np.sum(cm["confusion_matrix"]) == cm["n"]
                 assert cm["roc_auc"] is None or 0.0 <= cm["roc_auc"] <= 1.0
         assert r["groups"]["all_cwru_outer"]["recording"]["n"] == 3
+        fe = {"cwru-97-FE", "cwru-130-FE", "cwru-197-FE", "cwru-105-FE"}  # healthy fan-end bearings
         assert set(r["per_recording"]) == {"cwru-97-DE", "cwru-130-DE", "cwru-197-DE", "cwru-105-DE",
-                                           "mfpt-InnerRaceFault_vload_1"}
+                                           "mfpt-InnerRaceFault_vload_1"} | fe
+        assert set(r["groups"]["fault_elsewhere"]["healthy"]) == fe and not r["groups"]["fault_elsewhere"]["outer"]
+        assert r["groups"]["diagnosable"]["healthy"] == ["cwru-97-DE"]  # the faulty bearing's sensor only
+        mg = r["multiclass"]["groups"]
+        assert set(mg["fault_elsewhere=drive-end outer"]["recordings"]) == {"cwru-130-FE", "cwru-197-FE"}
+        assert mg["fault_elsewhere=drive-end outer"]["n_per_class"] == {"healthy": 2}
+        assert set(mg["sensor=FE"]["recordings"]) == fe
+        assert "cwru-105-FE" in r["multiclass"]["per_recording"]  # healthy: scored by every model
         # inner race (CWRU and MFPT): reported, not scored in the healthy-vs-outer task
         assert set(r["other"]) == {"mfpt-InnerRaceFault_vload_1", "cwru-105-DE"}
         audit = {a["recording_id"]: a for a in r["rate_audit"]}
@@ -212,7 +220,12 @@ def test_evaluate_real_writes_report_and_groups(evaluated, sim_run):
     assert ex["groups"]["diagnosable"]["recording"]["balanced_accuracy"] == 1.0
     roles = {r["recording_id"]: r["role"] for r in m["recordings"]}
     assert roles == {"cwru-97-DE": "healthy", "cwru-130-DE": "diagnosable", "cwru-197-DE": "197-200",
-                     "cwru-105-DE": "other", "mfpt-InnerRaceFault_vload_1": "other"}
+                     "cwru-105-DE": "other", "mfpt-InnerRaceFault_vload_1": "other",
+                     **{f"cwru-{n}-FE": "healthy_fault_elsewhere" for n in (97, 130, 197, 105)}}
+    rows = {r["recording_id"]: r for r in m["recordings"]}
+    assert rows["cwru-130-FE"]["fault"] == "healthy" and rows["cwru-130-FE"]["fault_elsewhere"] == "drive-end outer"
+    assert rows["cwru-105-FE"]["fault_elsewhere"] == "drive-end inner" and rows["cwru-97-FE"]["fault_elsewhere"] == "none"
+    assert rows["cwru-130-DE"]["fault_elsewhere"] == ""
     report = (out / REPORT_FILE).read_text()
     for png in PLOTS.values():
         assert (out / png).stat().st_size > 1000

@@ -224,7 +224,7 @@ def runs4(tmp_path_factory):
 def test_multiclass_real_evaluation_end_to_end(runs4, fake_real4, tmp_path):
     r4, r2 = runs4
     out = tmp_path / "eval4"
-    m = evaluate_real(r4, fake_real4, out_dir=out)
+    m = evaluate_real(r4, fake_real4, out_dir=out, fault_elsewhere=False)  # fake FE = 0.5 x DE: not healthy
     assert json.loads((out / METRICS_FILE).read_text())["models"].keys() == m["models"].keys()
     all_ids = {"cwru-97-DE", "cwru-130-DE", "cwru-105-DE", "cwru-222-DE"}
     for name in ("envelope", "logreg"):
@@ -260,7 +260,7 @@ def test_multiclass_real_evaluation_end_to_end(runs4, fake_real4, tmp_path):
     assert "Not scored" not in report and f"]({CONFUSION_PNG.format(model='envelope')})" in report  # every model scores all four
 
     # a binary model on the same folder: the scored set is the healthy-vs-outer one, as before
-    m2 = evaluate_real(r2, fake_real4, out_dir=tmp_path / "eval2", expert=False)
+    m2 = evaluate_real(r2, fake_real4, out_dir=tmp_path / "eval2", expert=False, fault_elsewhere=False)
     mc2 = m2["models"]["envelope"]["multiclass"]
     assert set(mc2["per_recording"]) == {"cwru-97-DE", "cwru-130-DE"}
     assert set(m2["models"]["envelope"]["not_scored"]) == {"cwru-105-DE", "cwru-222-DE"}

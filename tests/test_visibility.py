@@ -69,3 +69,53 @@ def test_static_visibility_of_simulated_spalls():
     assert 0 < vis(fault="inner", inner_defect_width=0.05e-3) < 1  # a tiny drop: a share of the load
     assert math.isnan(vis(fault="healthy")) and math.isnan(vis(fault="cage"))
     assert vis(fault="inner+outer", defect_angle=math.radians(90)) == pytest.approx(1.0)
+
+
+def test_rotating_load_reaches_spalls_outside_the_static_zone():
+    """A load rotating at the shaft rate sweeps the load zone round the race once per turn: a side
+    spall that gravity alone never loads becomes visible, more so the larger the ratio; a spall in
+    the static zone stays visible; without rotating forces the sweep is the static equilibrium."""
+    from faultgen.physics.scenario import Scenario
+    from faultgen.physics.simulate import build_system, static_visibility
+
+    def vis(**kw):
+        sc = Scenario(duration=0.05, settle_time=0.0, fault="outer", radial_load=200.0, **kw)
+        return static_visibility(build_system(sc))
+
+    side = math.radians(330.0)  # 60 deg from the bottom: beyond the gravity load zone's edge
+    assert vis(defect_angle=side, disk_eccentricity=0.0) == 0.0
+    v = [vis(defect_angle=side, rotating_load_ratio=r) for r in (0.3, 0.6, 1.0)]
+    assert 0.0 < v[0] < v[1] < v[2] <= 1.0
+    assert vis(rotating_load_ratio=1.0) > 0.5          # bottom spall: still in the load zone
+    assert vis(defect_angle=math.radians(90), rotating_load_ratio=0.5) == 0.0  # never reached upwards
+
+
+def test_rotating_load_response_linearization_and_dynamics():
+    """The rotating load at the test bearing: (1) its quasi-static response ``sysa.u_rot`` (linearized
+    about the equilibrium) equals the nonlinear equilibrium with the force frozen at shaft angle 0 and
+    90 deg, to 2 %, for a small load; (2) far below the first critical speed the simulated 1x motion of
+    the test-bearing station has the force's phase (x ~ cos, y ~ sin of the shaft angle, within 10 deg)
+    and the quasi-static amplitude within 30 % (the balls' passage varies the bearing stiffness over a
+    turn, so the time-averaged compliance differs from the snapshot at t = 0: 15-18 % here)."""
+    import dataclasses
+
+    from faultgen.physics.scenario import Scenario
+    from faultgen.physics.simulate import build_system, simulate, static_equilibrium
+
+    rpm, fs = 120.0, 2000.0
+    sc = Scenario(fault="healthy", rpm=rpm, radial_load=200.0, rotating_load_ratio=0.01, disk_eccentricity=0.0,
+                  duration=1.0, settle_time=0.5, fs=fs, seed=3)
+    sysa = build_system(sc)
+    for k, a in enumerate((sysa.a_cos, sysa.a_sin)):
+        du = static_equilibrium(dataclasses.replace(sysa, a_static=sysa.a_static + a)) - sysa.u0
+        i = int(np.argmax(np.abs(sysa.u_rot[k])))
+        assert du[i] == pytest.approx(sysa.u_rot[k][i], rel=0.02)
+    rec = simulate(sc, channels=["x", "y"])
+    t = np.arange(len(rec.channels["x"])) / fs
+    e = np.exp(-2j * math.pi * rpm / 60 * t)
+    for c, k, phase in (("x", 0, 0.0), ("y", 1, -90.0)):
+        x = np.asarray(rec.channels[c])
+        amp = 2 * np.mean((x - x.mean()) * e)  # complex 1x amplitude: A cos(wt + p) -> A e^{ip}
+        quasi = sysa.u_rot[k][int(sysa.out_dofs[sysa.out_names.index(c)])]
+        assert abs(np.degrees(np.angle(amp)) - phase) < 10.0, (c, amp)
+        assert abs(abs(amp) - abs(quasi)) < 0.3 * abs(quasi), (c, amp, quasi)

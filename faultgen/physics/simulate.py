@@ -56,6 +56,7 @@ class SystemArrays:
     M: np.ndarray = field(repr=False, default=None)
     K: np.ndarray = field(repr=False, default=None)
     C: np.ndarray = field(repr=False, default=None)
+    u_rot: np.ndarray = field(repr=False, default=None)  # [2, n] quasi-static rotating-force response
 
     def system(self, imbalance=True) -> core.System:
         """The :class:`faultgen.core.System` of this scenario (``imbalance=False`` zeroes the imbalance)."""
@@ -266,6 +267,13 @@ def build_system(sc: Scenario) -> SystemArrays:
         f0 = disk.mass * sc.disk_eccentricity * omega ** 2
         fc[red.x(st)] += f0
         fs_[red.y(st)] += f0
+    # a load rotating with the shaft at the test bearing's station, in phase with the imbalance:
+    # amplitude = ratio x the bearing's static load, taken as radial_load + half the rotor weight
+    # (the paper rig's supports carry its symmetric weight equally; an assumption stated once here)
+    if sc.rotating_load_ratio > 0:
+        f_rot = sc.rotating_load_ratio * (sc.radial_load + 0.5 * G * float(red.gravity_load.sum()))
+        fc[red.x(S - 1)] += f_rot
+        fs_[red.y(S - 1)] += f_rot
     sysa = SystemArrays(
         n=n, A=-Minv @ K, B=np.zeros((n, n)), Minv=Minv, a_static=Minv @ f_static,
         a_cos=Minv @ fc, a_sin=Minv @ fs_, omega=omega, bearings=brec, boff=boff, defects=defects,
@@ -280,6 +288,10 @@ def build_system(sc: Scenario) -> SystemArrays:
     sysa.C = C
     sysa.B = -Minv @ (C + omega * G_)
     sysa.u0 = u0
+    # quasi-static response to the rotating forces (imbalance + rotating load) at shaft angle 0 and
+    # 90 deg, linearized about u0: u(phi) = u0 + cos(phi) u_cos + sin(phi) u_sin (static_visibility)
+    if fc.any() or fs_.any():
+        sysa.u_rot = np.linalg.lstsq(K_lin, np.column_stack([fc, fs_]), rcond=None)[0].T
     return sysa
 
 
@@ -558,10 +570,19 @@ def add_noise(x: np.ndarray, snr_db, rng: np.random.Generator) -> np.ndarray:
     return x + sigma * rng.standard_normal(x.shape)
 
 
+#: Shaft angles at which :func:`static_visibility` evaluates the quasi-static load of the rotating
+#: forces (every 10 degrees).
+VISIBILITY_ANGLES = 36
+
+
 def static_visibility(sysa: SystemArrays, bearing: int = 1) -> float:
     """Static visibility of the test bearing's spalls (:func:`faultgen.analysis.visibility.load_drop_fraction`):
     the share of the most loaded ball's Hertz load that a ball loses in a spall, from the static
-    equilibrium ``sysa.u0``; the largest over the bearing's spalls, NaN without a spall.
+    equilibrium ``sysa.u0``; the largest over the bearing's spalls, NaN without a spall.  With
+    rotating forces (imbalance, ``rotating_load_ratio``) the equilibrium is swept round one shaft
+    turn quasi-statically (``sysa.u_rot``, linearized, :data:`VISIBILITY_ANGLES` angles): a spall
+    outside the static load zone that the rotating load reaches once per turn is visible; the most
+    loaded ball is the most loaded of the whole turn.
 
     Outer race: the ball at the spall's centre angle.  Inner race and ball spot: the most loaded
     ball, since the spall turns through the load zone (inner: once per shaft turn; ball: the spot
@@ -570,15 +591,20 @@ def static_visibility(sysa: SystemArrays, bearing: int = 1) -> float:
     from faultgen.analysis.visibility import load_drop_fraction
 
     br = sysa.bearings[bearing]
-    u = sysa.u0
-    rx = u[br["ix"]] - (u[br["hx"]] if br["hx"] >= 0 else 0.0)
-    ry = u[br["iy"]] - (u[br["hy"]] if br["hy"] >= 0 else 0.0)
-    d_max = math.hypot(rx, ry) - br["cr"]
+    us = [sysa.u0]
+    u_rot = getattr(sysa, "u_rot", None)
+    if u_rot is not None:
+        phi = 2 * math.pi * np.arange(VISIBILITY_ANGLES) / VISIBILITY_ANGLES
+        us = [sysa.u0 + math.cos(p) * u_rot[0] + math.sin(p) * u_rot[1] for p in phi]
+    rel = [(u[br["ix"]] - (u[br["hx"]] if br["hx"] >= 0 else 0.0),
+            u[br["iy"]] - (u[br["hy"]] if br["hy"] >= 0 else 0.0)) for u in us]
+    d_max = max(math.hypot(rx, ry) for rx, ry in rel) - br["cr"]
     best = float("nan")
     for de in sysa.defects[br["defect_start"]:br["defect_stop"]]:
         if de["kind"] == core.DEFECT_OUTER:
             centre = de["angle0"] + 0.5 * de["span"]
-            v = load_drop_fraction(rx * math.cos(centre) + ry * math.sin(centre) - br["cr"], d_max, de["cd"])
+            c, s_ = math.cos(centre), math.sin(centre)
+            v = max(load_drop_fraction(rx * c + ry * s_ - br["cr"], d_max, de["cd"]) for rx, ry in rel)
         elif de["kind"] in (core.DEFECT_INNER, core.DEFECT_BALL):
             drop = max(de["cd"], de["cd_inner"]) if de["kind"] == core.DEFECT_BALL else de["cd"]
             v = load_drop_fraction(d_max, d_max, drop)

@@ -13,6 +13,12 @@
   * ``other``: recordings labelled -1 (CWRU inner race and ball, the MFPT inner-race file): no
     score in the binary task.
 
+  The healthy reference of these groups is the healthy recordings *of the faulty bearing's
+  sensor* (97 DE).  With ``fault_elsewhere=True``, :func:`import_realdata` also returns the
+  fan-end accelerometer of every CWRU drive-end record (:func:`fault_elsewhere_rows`): a healthy
+  6203 bearing on a machine whose fault, if any, is in the other bearing — scored as healthy in
+  the per-recording tables (:mod:`models.sim2real.scoring`, group ``fault_elsewhere``).
+
 Nothing here depends on the models.
 """
 from __future__ import annotations
@@ -38,6 +44,7 @@ GROUP_TITLES = {
     "197-200": "CWRU 197–200 (outer, 0.014 in) vs healthy",
     "all_cwru_outer": "all CWRU outer vs healthy",
     "all_labelled": "every labelled real recording (all sources)",
+    "fault_elsewhere": "CWRU fan-end sensor, healthy 6203 (drive-end fault elsewhere)",
 }
 IN = 0.0254
 
@@ -117,7 +124,31 @@ def _from_scan(root: Path) -> list[dict]:
     return rows
 
 
-def import_realdata(realdata_dir) -> list[dict]:
+def fault_elsewhere_rows(root: Path, rows) -> list[dict]:
+    """The fan-end (FE) accelerometer of every CWRU recording of ``rows`` whose faulty bearing is the
+    drive end or none, as a **healthy** row: CWRU seeded one bearing at a time, so the fan-end 6203
+    under that sensor is healthy, while the drive-end fault (if any) reaches it through the frame.
+    ``recording_id`` ``cwru-<n>-FE``, bearing 6203-2RS kinematics, ``fault`` healthy, no fault size
+    or position, and ``fault_elsewhere`` = the other bearing's condition (``'drive-end outer'``…,
+    ``'none'`` for the healthy 97)."""
+    out = []
+    for r in rows:
+        if r.get("dataset") != "cwru" or r.get("channel") != "DE" or \
+                r.get("faulty_bearing") not in ("drive_end", "none"):
+            continue
+        path = root / r["path"]
+        if "FE" not in cwru_file_info(path)["channels"]:
+            continue
+        fe = import_cwru(path, channel="FE", fault="healthy")
+        fe["faulty_bearing"] = r["faulty_bearing"]
+        fe["fault_size"] = float("nan")
+        fe["fault_position"] = ""
+        fe["fault_elsewhere"] = "none" if r["faulty_bearing"] == "none" else f"drive-end {r['fault']}"
+        out.append(_finish_row(fe, "cwru", path, root))
+    return out
+
+
+def import_realdata(realdata_dir, fault_elsewhere: bool = False) -> list[dict]:
     """Every real recording of ``realdata_dir`` as a faultgen row (see :mod:`faultgen.realdata.importers`).
 
     With ``realdata_dir/index.csv`` (columns ``dataset``, ``path``, ``fs_hz``, ``faulty_bearing``,
@@ -129,7 +160,9 @@ def import_realdata(realdata_dir) -> list[dict]:
 
     Each row keeps the importer's columns (``accel`` in m/s^2, ``fs``, ``rpm``, ``bpfo_hz``,
     ``label`` 0 healthy / 1 outer / -1 other, ``file_number``, ``fault_size`` [m] …) plus
-    ``dataset`` ('cwru' / 'mfpt'), ``path`` (relative to the folder) and ``fault_size_in``.
+    ``dataset`` ('cwru' / 'mfpt'), ``path`` (relative to the folder), ``fault_size_in`` and
+    ``fault_elsewhere`` ('' for the indexed rows).  ``fault_elsewhere=True`` appends
+    :func:`fault_elsewhere_rows` (healthy fan-end bearings, the drive-end fault elsewhere).
     """
     root = Path(realdata_dir)
     if not root.is_dir():
@@ -138,6 +171,10 @@ def import_realdata(realdata_dir) -> list[dict]:
     rows = _from_index(root, index) if index.is_file() else _from_scan(root)
     if not rows:
         raise FaultgenError(f"no real recordings found in {root} (no {INDEX_FILE} and no readable .mat)")
+    for r in rows:
+        r.setdefault("fault_elsewhere", "")
+    if fault_elsewhere:
+        rows = rows + fault_elsewhere_rows(root, rows)
     ids = [r["recording_id"] for r in rows]
     dup = sorted({i for i in ids if ids.count(i) > 1})
     if dup:
@@ -158,7 +195,7 @@ def group_members(rows) -> dict[str, dict[str, list[str]]]:
     """Group -> {"outer": [recording ids], "healthy": [recording ids]} (see module doc); plus
     ``all_labelled`` when non-CWRU rows are labelled 0/1, and ``other`` (label -1, no healthy)."""
     cwru = [r for r in rows if r.get("dataset", r.get("source")) == "cwru"]
-    healthy = [r["recording_id"] for r in cwru if int(r["label"]) == 0]
+    healthy = [r["recording_id"] for r in cwru if int(r["label"]) == 0 and not r.get("fault_elsewhere")]
     outer = [r for r in cwru if int(r["label"]) == 1]
     g = {
         "diagnosable": {"outer": [r["recording_id"] for r in outer if cwru_number(r) in DIAGNOSABLE],
@@ -170,6 +207,9 @@ def group_members(rows) -> dict[str, dict[str, list[str]]]:
     if any(r.get("dataset", r.get("source")) != "cwru" and int(r["label"]) in (0, 1) for r in rows):
         g["all_labelled"] = {"outer": [r["recording_id"] for r in rows if int(r["label"]) == 1],
                              "healthy": [r["recording_id"] for r in rows if int(r["label"]) == 0]}
+    elsewhere = [r["recording_id"] for r in rows if r.get("fault_elsewhere")]
+    if elsewhere:
+        g["fault_elsewhere"] = {"outer": [], "healthy": elsewhere}
     g["other"] = {"outer": [], "healthy": [],
                   "members": [r["recording_id"] for r in rows if int(r["label"]) not in (0, 1)]}
     return g
@@ -184,6 +224,8 @@ def recording_role(rid: str, groups: dict) -> str:
         return "cwru_outer_other"
     if rid in groups["all_cwru_outer"]["healthy"]:
         return "healthy"
+    if rid in groups.get("fault_elsewhere", {}).get("healthy", ()):
+        return "healthy_fault_elsewhere"
     if rid in groups["other"]["members"]:
         return "other"
     return "labelled_other_source"

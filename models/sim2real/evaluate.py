@@ -158,7 +158,8 @@ def _class_scores(classes, w, P, rows) -> tuple[dict, list[str]]:
         y.append(recording_class(meta[rid].get("fault"), classes))
         yhat.append(int(np.argmax(pm)))
     recs = [{"recording_id": rid, **{k: meta[rid].get(k) for k in
-             ("fault", "fault_size_in", "fault_position", "load_hp", "dataset")}} for rid in scored]
+             ("fault", "fault_size_in", "fault_position", "load_hp", "dataset", "channel",
+              "fault_elsewhere")}} for rid in scored]
     groups = score_groups(recs, y, yhat, classes) if scored else {}
     wm = np.isin(rid_w, scored)
     wy = np.array([recording_class(meta[r].get("fault"), classes) for r in rid_w[wm]], dtype=int)
@@ -195,7 +196,8 @@ def _record_scores(rows) -> dict:
 
 def evaluate_real(run_dir, realdata_dir, out_dir=None, models=None, dataset_dir=None,
                   common_fs="min", expert: bool = True, expert_window_s: float = EXPERT_WINDOW_S,
-                  rows: list[dict] | None = None, progress: bool = False) -> dict:
+                  rows: list[dict] | None = None, progress: bool = False,
+                  fault_elsewhere: bool = True) -> dict:
     """Evaluate the saved models of ``run_dir`` (and the untrained expert baseline) on real data.
 
     ``run_dir``: a training run (``run_dir/<model>/config.json``); ``models``: names to use
@@ -204,6 +206,8 @@ def evaluate_real(run_dir, realdata_dir, out_dir=None, models=None, dataset_dir=
     to each model whatever channel it was trained on; rates: see the module doc (``common_fs``:
     ``'min'`` per source, a rate, or None).  ``dataset_dir``: optional training dataset whose test
     split gives a synthetic healthy and outer recording for the envelope-spectrum plot.
+    ``fault_elsewhere``: also score the fan-end sensor of the CWRU drive-end records as healthy
+    (:func:`faultgen.realdata.folder.fault_elsewhere_rows`).
 
     Writes ``out_dir`` (default ``run_dir/real_eval``) ``/real_metrics.json``, ``/real_report.md``
     and PNGs; returns the metrics dict: ``recordings`` (per-recording metadata, group, whole-record
@@ -220,7 +224,7 @@ def evaluate_real(run_dir, realdata_dir, out_dir=None, models=None, dataset_dir=
         raise FaultgenError(f"no saved models under {run_dir}")
     out_dir = Path(out_dir) if out_dir is not None else run_dir / "real_eval"
     if rows is None:
-        rows = import_realdata(realdata_dir)
+        rows = import_realdata(realdata_dir, fault_elsewhere=fault_elsewhere)
     log(f"{len(rows)} real recordings; models: {', '.join(names) or 'none'}")
     hrows = harmonize_rates(rows, common_fs)
     groups = group_members(hrows)
@@ -246,7 +250,7 @@ def evaluate_real(run_dir, realdata_dir, out_dir=None, models=None, dataset_dir=
         recordings.append({
             "recording_id": rid, "dataset": r.get("dataset"), "path": r.get("path"),
             "file_number": r.get("file_number"), "label": int(r["label"]), "fault": r.get("fault"),
-            "fault_size_in": r.get("fault_size_in"),
+            "fault_size_in": r.get("fault_size_in"), "fault_elsewhere": r.get("fault_elsewhere", ""),
             "fault_position": r.get("fault_position"), "load_hp": r.get("load_hp"), "rpm": r.get("rpm"),
             "bpfo_hz": r.get("bpfo_hz"), "fs_file": r["fs_file"], "fs_common": float(r["fs"]),
             "duration_s": float(np.asarray(r["accel"]).size / float(r["fs"])),

@@ -48,7 +48,7 @@ def write_real_report(out_dir, metrics: dict, plots: dict) -> Path:
     L += ["", "With a single healthy recording, per-recording balanced accuracy is the mean of the healthy "
           "record's correctness (0 or 1) and the outer recall; per-recording AUC ranks the healthy record "
           "among the outer ones.", ""]
-    for g in GROUPS + ("all_labelled",):
+    for g in GROUPS + ("all_labelled", "fault_elsewhere"):
         rows = [(n, m["groups"][g]) for n, m in metrics["models"].items() if g in m["groups"]]
         if not rows:
             continue

@@ -10,7 +10,9 @@
 * :func:`group_sets` — the per-group sets: ``overall``; ``fault size`` / ``fault kind`` /
   ``position`` (the faulty recordings with that value **plus the healthy recordings of the same
   datasets** as the healthy reference); ``load`` / ``dataset`` (every scored recording with that
-  value, healthy ones included where they exist).
+  value, healthy ones included where they exist); ``sensor`` (the accelerometer: CWRU DE / FE) and
+  ``fault_elsewhere`` (healthy bearings whose machine has a fault in another bearing, or none:
+  their balanced accuracy is the healthy recall).
 """
 from __future__ import annotations
 
@@ -132,6 +134,8 @@ FAMILIES = {
     "position": ("fault_position", _pos_key, True),
     "load": ("load_hp", _load_key, False),
     "dataset": ("dataset", lambda v: None if v is None else str(v), False),
+    "sensor": ("channel", lambda v: None if v in (None, "") else str(v), False),
+    "fault_elsewhere": ("fault_elsewhere", lambda v: None if v in (None, "") else str(v), False),
 }
 
 
