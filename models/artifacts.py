@@ -135,16 +135,21 @@ class FeatureModel(TrainedModel):
     kind = "sklearn"
 
     def __init__(self, name, spec, classes=DEFAULT_CLASSES, n_harmonics: int = baselines.N_HARMONICS,
-                 mode: str = MULTICLASS):
+                 mode: str = MULTICLASS, envelope_band: str = baselines.ENVELOPE_BAND):
+        from faultgen.analysis.features import ENVELOPE_BANDS
+
         if name not in baselines.FEATURE_MODELS:
             raise FaultgenError(f"unknown feature model {name!r}; expected one of {baselines.FEATURE_MODELS}")
+        if envelope_band not in ENVELOPE_BANDS:
+            raise ParameterError("envelope_band", envelope_band, f"must be one of {', '.join(ENVELOPE_BANDS)}")
         super().__init__(name, spec, classes, mode)
         self.n_harmonics = int(n_harmonics)
+        self.envelope_band = envelope_band
         self.pipeline = None
         self.feature_names = None
 
     def features(self, windows):
-        return baselines.window_features(windows, self.n_harmonics, self.classes)
+        return baselines.window_features(windows, self.n_harmonics, self.classes, self.envelope_band)
 
     def fit(self, train, val=None, seed: int = 0, n_jobs: int | None = None, **_):
         keep, ytr = self._check_train(train)
@@ -157,7 +162,7 @@ class FeatureModel(TrainedModel):
         self.pipeline, sel = baselines.select_and_fit(self.name, Xtr[keep], ytr, Xva, yva, seed, n_jobs)
         self.train_seconds = time.perf_counter() - t0
         self.feature_names = names
-        self.info = {**sel, "seed": int(seed), "n_harmonics": self.n_harmonics}
+        self.info = {**sel, "seed": int(seed), "n_harmonics": self.n_harmonics, "envelope_band": self.envelope_band}
         return self
 
     def predict_proba(self, windows) -> np.ndarray:
@@ -178,6 +183,7 @@ class FeatureModel(TrainedModel):
         joblib.dump(self.pipeline, d / JOBLIB_FILE)
         cfg = self.base_config()
         cfg.update({"feature_names": self.feature_names, "n_harmonics": self.n_harmonics,
+                    "envelope_band": self.envelope_band,
                     "sklearn_version": sklearn.__version__, "file": JOBLIB_FILE, "security": TRUST_NOTE})
         (d / CONFIG_FILE).write_text(json.dumps(cfg, indent=2))
         return d
@@ -189,7 +195,8 @@ class FeatureModel(TrainedModel):
         from sklearn.pipeline import Pipeline
 
         m = cls(cfg["name"], WindowSpec.from_dict(cfg["spec"]), cfg["classes"],
-                int(cfg.get("n_harmonics", baselines.N_HARMONICS)), mode=cfg["mode"])
+                int(cfg.get("n_harmonics", baselines.N_HARMONICS)), mode=cfg["mode"],
+                envelope_band=cfg.get("envelope_band", "full"))  # folders before the option: full band
         path = d / JOBLIB_FILE
         if not path.is_file():
             raise FaultgenError(f"{path} not found: the scikit-learn model file is missing")
@@ -398,7 +405,7 @@ def new_model(name: str, spec: WindowSpec, classes=DEFAULT_CLASSES, mode: str = 
     if name == "envelope":
         return DiagnoserModel(name, spec, classes, mode)
     if name in baselines.FEATURE_MODELS:
-        return FeatureModel(name, spec, classes, mode=mode)
+        return FeatureModel(name, spec, classes, mode=mode, **params)
     raise FaultgenError(f"unknown model {name!r}; expected one of {MODEL_NAMES}")
 
 

@@ -157,20 +157,49 @@ def _short(params: dict) -> dict:
     return {k.rsplit("__", 1)[1]: v for k, v in params.items()}
 
 
-def window_features(windows, n_harmonics: int = N_HARMONICS, families=()):
+#: Envelope band of the feature models' envelope features (``faultgen train --envelope-band``).
+ENVELOPE_BAND = "full"
+
+
+def envelope_windows(windows, n_harmonics: int = N_HARMONICS, envelope_band: str = ENVELOPE_BAND):
+    """The signals of the envelope features: ``windows.X`` (``full``) or each window band-passed to
+    its fast-kurtogram band among bands wide enough for every line of the features
+    (``kurtogram``: (n_harmonics + 1) x the highest characteristic order of the window's bearing,
+    BPFI or 2 x BSF, :func:`faultgen.analysis.features.band_limited_windows`).  Cached."""
+    from faultgen.analysis.features import ENVELOPE_BANDS, band_limited_windows
+
+    from .windows import ORDER_NAMES
+
+    if envelope_band not in ENVELOPE_BANDS:
+        raise ParameterError("envelope_band", envelope_band, f"must be one of {', '.join(ENVELOPE_BANDS)}")
+    if envelope_band == "full":
+        return windows.X
+    key = ("envelope_windows", int(n_harmonics), envelope_band)
+    if key not in windows.cache:
+        top = np.max(np.column_stack([windows.bpfo_order] + [windows.orders[:, ORDER_NAMES.index(c)] * m
+                                                              for c, m in EXTRA_FAMILIES.values()]), axis=1)
+        if not np.all(np.isfinite(top) & (top > 0)):
+            top = np.where(np.isfinite(top) & (top > 0), top, np.nanmax(windows.bpfo_order))
+        windows.cache[key] = band_limited_windows(windows.X, windows.fs, windows.rpm, (int(n_harmonics) + 1) * top)
+    return windows.cache[key]
+
+
+def window_features(windows, n_harmonics: int = N_HARMONICS, families=(), envelope_band: str = ENVELOPE_BAND):
     """``(X, names)`` for a :class:`models.windows.Windows`: :func:`faultgen.analysis.features.feature_matrix`
     (per-window rpm and BPFO order) plus, per family of ``families`` in :data:`EXTRA_FAMILIES`, the
     envelope-spectrum ratios at its harmonics (``<family>_h1`` …, ``<family>_mean``); non-finite
-    entries become NaN.  Cached on the Windows object."""
+    entries become NaN.  Envelope features on :func:`envelope_windows` (``envelope_band``), time
+    features on the raw windows.  Cached on the Windows object."""
     from faultgen.analysis.features import feature_matrix, order_harmonics
 
     from .windows import ORDER_NAMES
 
     fams = tuple(f for f in EXTRA_FAMILIES if f in families)
-    key = ("features", int(n_harmonics), fams)
+    key = ("features", int(n_harmonics), fams, envelope_band)
     if key not in windows.cache:
+        env = envelope_windows(windows, n_harmonics, envelope_band)
         X, names = feature_matrix(windows.X, windows.fs, windows.rpm, windows.bpfo_order,
-                                  n_harmonics=n_harmonics)
+                                  n_harmonics=n_harmonics, envelope_windows=env)
         cols, names = [X], list(names)
         for f in fams:
             col, mult = EXTRA_FAMILIES[f]
@@ -179,7 +208,7 @@ def window_features(windows, n_harmonics: int = N_HARMONICS, families=()):
                 from faultgen.errors import FaultgenError
 
                 raise FaultgenError(f"class {f!r} needs {col}_hz (or the bearing geometry) in every row")
-            h = order_harmonics(windows.X, windows.fs, windows.rpm, order, n_harmonics=n_harmonics)
+            h = order_harmonics(env, windows.fs, windows.rpm, order, n_harmonics=n_harmonics)
             ks = [f"bpfo_h{k}" for k in range(1, int(n_harmonics) + 1)] + ["bpfo_mean"]
             cols.append(np.column_stack([h[k] for k in ks]))
             names += [k.replace("bpfo", f) for k in ks]

@@ -9,6 +9,8 @@ import textwrap
 
 from faultgen.cli import int_at_least
 
+from faultgen.analysis.features import ENVELOPE_BANDS
+
 from .artifacts import CNN_INPUTS, TRUST_NOTE
 
 TRUST = textwrap.fill(TRUST_NOTE, 90)
@@ -21,6 +23,7 @@ def cmd_train(a):
 
     m = train(a.data, model=a.model, out_dir=a.out, seed=a.seed, epochs=a.epochs, batch_size=a.batch_size,
               lr=a.lr, patience=a.patience, prewhiten=a.prewhiten, cnn_input=a.cnn_input, min_visibility=a.min_visibility,
+              envelope_band=a.envelope_band,
               channel=a.channel, window=a.window, hop=a.hop, progress=not a.quiet, multi_label=a.multi_label)
     summary = {}
     for name, r in m["models"].items():
@@ -92,6 +95,9 @@ def register(sub):
                    help="CNN: 'raw' windows (default) or 'orders': each window's squared envelope spectrum on a "
                         "shaft-order axis (kurtogram band; needs rpm; independent of speed, rate and transfer path; "
                         "used by make sim2real)")
+    s.add_argument("--envelope-band", default=None, choices=ENVELOPE_BANDS,
+                   help="logreg/forest/gboost: envelope features of the whole band ('full', default) or of each "
+                        "window's fast-kurtogram band ('kurtogram')")
     s.add_argument("--min-visibility", type=float, default=None, metavar="FRACTION",
                    help="drop faulty train/validation recordings whose static fault visibility (share of the "
                         "ball load lost in the spall) is below this; the test split stays whole")

@@ -120,12 +120,14 @@ def train(data_dir, model="all", out_dir="runs/default", seed: int = 0, epochs: 
           channel: str | None = None, window: int | None = None, hop: int | None = None,
           fs: float | None = None, progress: bool = True, prewhiten: bool | None = None,
           min_visibility: float | None = None, multi_label: bool | None = None,
-          cnn_input: str | None = None) -> dict:
+          cnn_input: str | None = None, envelope_band: str | None = None) -> dict:
     """Train ``model`` (``'all'`` or one of :data:`models.MODEL_NAMES`) on ``data_dir``.
 
     ``epochs``/``batch_size``/``lr``/``patience``/``prewhiten`` are CNN settings (defaults
     :data:`CNN_DEFAULTS`; ``prewhiten`` whitens each window's spectrum before the network;
     ``cnn_input`` ``'raw'`` (default) or ``'orders'``, :data:`models.artifacts.CNN_INPUTS`);
+    ``envelope_band`` (feature models: ``'full'``, the default, or ``'kurtogram'``,
+    :func:`models.baselines.envelope_windows`) is where their envelope features are taken.
     ``channel``/``window``/``hop``/``fs`` override :func:`resolve_spec`.  ``min_visibility`` drops
     faulty train/validation recordings whose static fault visibility is below it
     (:func:`models.data.drop_invisible`; the test split is kept whole).  ``multi_label``: None
@@ -180,11 +182,12 @@ def train(data_dir, model="all", out_dir="runs/default", seed: int = 0, epochs: 
     val = W.get("validation")
 
     feat_seconds = None
+    band = baselines.ENVELOPE_BAND if envelope_band is None else envelope_band
     if any(n in baselines.FEATURE_MODELS for n in names):
         t0 = time.perf_counter()
-        baselines.window_features(W["train"], families=classes)
+        baselines.window_features(W["train"], families=classes, envelope_band=band)
         if val is not None:
-            baselines.window_features(val, families=classes)
+            baselines.window_features(val, families=classes, envelope_band=band)
         feat_seconds = time.perf_counter() - t0
         log(f"features of train+validation windows: {feat_seconds:.1f} s")
 
@@ -199,7 +202,8 @@ def train(data_dir, model="all", out_dir="runs/default", seed: int = 0, epochs: 
     results, tables, edges, cnn_history = {}, {}, None, None
     for name in names:
         log(f"{name}: training")
-        m = new_model(name, spec, classes, mode, **(cnn_kw if name == "cnn" else {}))
+        m = new_model(name, spec, classes, mode, **(cnn_kw if name == "cnn" else
+                                                     {"envelope_band": band} if name in baselines.FEATURE_MODELS else {}))
         m.fit(W["train"], val, seed=int(seed))
         mdir = m.save(out_dir / name)
         p_test, dt = _timed_predict(m, W["test"])

@@ -260,3 +260,36 @@ def test_feature_matrix_with_orders_adds_the_families():
     assert n1[:len(n0)] == n0 and {"log10_inner_sb", "log10_ball_mean", "log10_cage_h1"} <= set(n1)
     np.testing.assert_array_equal(X1[:, :len(n0)], X0)
     assert np.isfinite(X1).all()
+
+
+def test_band_limited_windows_and_envelope_windows_of_the_feature_matrix():
+    """Each window is band-passed to its own fast-kurtogram band (at least the asked width; the
+    4 kHz resonance's band for a clear impulse train in white noise); the feature matrix takes its
+    envelope features from ``envelope_windows`` and its time features from the raw windows."""
+    from faultgen.analysis.features import band_limited_windows, bandpass, kurtogram_band
+
+    fr = RPM / 60
+    x = impulse_train(dur=2.0, fn=4000.0, amp=1.0, noise=0.3, seed=1)
+    w = window_signal(x, 4096, 2048)
+    top = 6 * BPFO_ORDER
+    bands = [kurtogram_band(wi, FS, top * fr) for wi in w]
+    assert all(b is not None and b[1] - b[0] >= top * fr for b in bands)
+    assert sum(b[0] < 4000.0 < b[1] for b in bands) >= len(bands) // 2
+    wb = band_limited_windows(w, FS, RPM, top)
+    assert wb.shape == w.shape and not np.shares_memory(wb, w)
+    for i, b in enumerate(bands):
+        np.testing.assert_allclose(wb[i], bandpass(w[i][None, :], FS, b)[0], rtol=1e-12, atol=1e-12)
+    # per-window orders; a band wider than the kurtogram allows is capped at 0.45 fs (no error)
+    wb2 = band_limited_windows(w[:2], FS, [RPM, RPM], [top, 1e6])
+    np.testing.assert_array_equal(wb2[0], wb[0])
+    X, names = feature_matrix(w, FS, RPM, BPFO_ORDER)
+    Xb, names_b = feature_matrix(w, FS, RPM, BPFO_ORDER, envelope_windows=wb)
+    assert names == names_b
+    np.testing.assert_array_equal(X[:, names.index("log10_kurtosis")], Xb[:, names.index("log10_kurtosis")])
+    Xd, _ = feature_matrix(wb, FS, RPM, BPFO_ORDER)
+    j = names.index("log10_bpfo_mean")
+    np.testing.assert_array_equal(Xb[:, j], Xd[:, j])
+    assert not np.allclose(Xb[:, j], X[:, j])
+    for bad in ((-1.0, top), (RPM, 0.0)):
+        with pytest.raises(ParameterError):
+            band_limited_windows(w, FS, *bad)

@@ -335,3 +335,34 @@ def test_model_rate_of_mixed_rate_rows_is_the_recipes_never_an_upsampling(tmp_pa
     del man["fs"]
     (root / "manifest.json").write_text(json.dumps(man))
     assert resolve_spec(root, "accel", train_batch=batch(48000.0, 25600.0, 25600.0)).fs == 25600.0
+
+
+def test_feature_model_envelope_band_is_saved_and_used(dataset, tmp_path):
+    """``envelope_band='kurtogram'`` changes the envelope features (not the time features), is saved
+    in config.json and restored on load (same predictions); a folder without it reads as 'full';
+    an unknown band names the field."""
+    import json
+
+    from models.artifacts import CONFIG_FILE
+    from models.baselines import window_features
+
+    spec = WindowSpec(CH, FS, WINDOW, WINDOW // 2)
+    tr = make_windows(read_split(dataset, "train", CH), spec, require_labels=True)
+    te = _test_windows(dataset, spec)
+    Xf, names = window_features(te, envelope_band="full")
+    Xk, names_k = window_features(te, envelope_band="kurtogram")
+    assert names == names_k
+    assert np.array_equal(Xf[:, names.index("log10_kurtosis")], Xk[:, names.index("log10_kurtosis")])
+    assert not np.allclose(Xf[:, names.index("log10_bpfo_mean")], Xk[:, names.index("log10_bpfo_mean")])
+    m = new_model("logreg", spec, envelope_band="kurtogram").fit(tr, None, seed=0)
+    p = m.predict_proba(te)
+    m.save(tmp_path / "lr")
+    cfg = json.loads((tmp_path / "lr" / CONFIG_FILE).read_text())
+    assert cfg["envelope_band"] == "kurtogram"
+    te.cache.clear()
+    np.testing.assert_array_equal(load_model(tmp_path / "lr").predict_proba(te), p)
+    del cfg["envelope_band"]
+    (tmp_path / "lr" / CONFIG_FILE).write_text(json.dumps(cfg))
+    assert load_model(tmp_path / "lr").envelope_band == "full"
+    with pytest.raises(ParameterError, match="envelope_band"):
+        new_model("logreg", spec, envelope_band="narrow")

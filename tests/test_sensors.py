@@ -14,7 +14,12 @@ from faultgen.physics.simulate import build_system, simulate
 def test_sensor_resonance_closed_form():
     fs, fn, z = 100000.0, 5000.0, 0.05
     w = 2 * math.pi * fn
-    b, a = sensors._prewarped_bilinear([2 * z * w, w * w], [1.0, 2 * z * w, w * w], fs, fn)
+    b, a = sensors.resonance_coefficients(fn, z, fs)
+    # the closed form equals scipy's generic pre-warped bilinear transform of the same H(s)
+    k = 2 * math.pi * fn / math.tan(math.pi * fn / fs)
+    b_ref, a_ref = ssig.bilinear([2 * z * w, w * w], [1.0, 2 * z * w, w * w], fs=k / 2)
+    np.testing.assert_allclose(b, b_ref, rtol=1e-13)
+    np.testing.assert_allclose(a, a_ref, rtol=1e-13)
     f, h = ssig.freqz(b, a, worN=[100.0, fn, 10000.0], fs=fs)
     assert abs(h[0]) == pytest.approx(1.0, rel=1e-3)                        # rigid below resonance
     assert abs(h[1]) == pytest.approx(math.sqrt(1 + 4 * z * z) / (2 * z), rel=1e-6)  # exact at f_n

@@ -265,8 +265,44 @@ def characteristic_features(windows, fs: float, rpm, orders: dict, n_harmonics: 
     return out
 
 
+#: Envelope bands of :func:`feature_matrix` / :func:`band_limited_windows`: ``full`` (the whole band)
+#: or ``kurtogram`` (each window's fast-kurtogram band, the classical choice of the band where the
+#: impacts stand out of the background; Antoni & Randall 2006).
+ENVELOPE_BANDS = ("full", "kurtogram")
+
+
+def kurtogram_band(x, fs: float, min_bandwidth_hz: float):
+    """``(lo, hi)`` [Hz] of the fast-kurtogram band of a 1-D window among bands at least
+    ``min_bandwidth_hz`` wide (capped at 0.45 fs), or None when the best band is the whole band."""
+    from faultgen.analysis.kurtogram import auto_nlevel, fast_kurtogram
+
+    min_bw = min(float(min_bandwidth_hz), 0.45 * fs)
+    nlev = max(0, min(auto_nlevel(np.asarray(x).size), int(np.floor(np.log2(fs / 2 / min_bw))) + 1))
+    _, fc, bw = fast_kurtogram(x, fs, nlev, min_bandwidth_hz=min_bw)
+    lo, hi = fc - bw / 2, fc + bw / 2
+    return (lo, hi) if (lo > 0 or hi < 0.99 * fs / 2) else None
+
+
+def band_limited_windows(windows, fs: float, rpm, top_order: float) -> np.ndarray:
+    """Each window band-passed to its own :func:`kurtogram_band`, among bands at least
+    ``top_order`` shaft orders wide (so the envelope keeps every line up to that order).
+    ``rpm`` and ``top_order`` scalars or [n_windows].  Returns a new [n_windows, length] array."""
+    w = _as_windows(windows)
+    fr = np.broadcast_to(np.asarray(rpm, dtype=float) / 60.0, (w.shape[0],))
+    top = np.broadcast_to(np.asarray(top_order, dtype=float), (w.shape[0],))
+    if np.any(~(fr > 0)):
+        raise ParameterError("rpm", rpm, "must be positive for every window")
+    if np.any(~(top > 0)):
+        raise ParameterError("top_order", top_order, "must be positive for every window")
+    out = np.empty_like(w)
+    for i in range(w.shape[0]):
+        b = kurtogram_band(w[i], fs, top[i] * fr[i])
+        out[i] = w[i] if b is None else bandpass(w[i][None, :], fs, b)[0]
+    return out
+
+
 def feature_matrix(windows, fs: float, rpm, bpfo_order, n_harmonics: int = 5, band=None,
-                   include_level: bool = False, orders: dict | None = None):
+                   include_level: bool = False, orders: dict | None = None, envelope_windows=None):
     """Feature matrix for scikit-learn baselines: ``(X [n_windows, n_features], names)``.
 
     Scale-invariant by construction: crest/impulse/shape/clearance factors, log10 kurtosis,
@@ -275,9 +311,12 @@ def feature_matrix(windows, fs: float, rpm, bpfo_order, n_harmonics: int = 5, ba
     (NaN lines above Nyquist count as featureless, ratio 1).  ``include_level=True`` appends
     ``log10_rms`` (log10 of the rms in the input unit), which is *not* scale-invariant — the
     simulator's SI accelerations and a real rig's may differ by orders of magnitude.
+    ``envelope_windows`` (same shape, e.g. :func:`band_limited_windows`): the signals of the
+    envelope features; the time features always use ``windows``.
     """
     t = time_features(windows)
-    h = order_harmonics(windows, fs, rpm, bpfo_order, n_harmonics=n_harmonics, band=band)
+    env = windows if envelope_windows is None else envelope_windows
+    h = order_harmonics(env, fs, rpm, bpfo_order, n_harmonics=n_harmonics, band=band)
     tiny = 1e-12
     cols = {
         "crest_factor": t["crest_factor"],
@@ -292,7 +331,7 @@ def feature_matrix(windows, fs: float, rpm, bpfo_order, n_harmonics: int = 5, ba
     cols["log10_bpfo_mean"] = np.log10(np.maximum(h["bpfo_mean"], tiny))
     cols["log10_shaft_1x"] = np.log10(np.maximum(h["shaft_1x"], tiny))
     if orders is not None:  # every fault family (multi-class): log10 of the characteristic ratios
-        for k, v in characteristic_features(windows, fs, rpm, orders, band=band).items():
+        for k, v in characteristic_features(env, fs, rpm, orders, band=band).items():
             if not k.startswith("outer_") and k != "shaft_1x":  # BPFO lines are above already
                 cols[f"log10_{k}"] = np.log10(np.maximum(np.nan_to_num(v, nan=1.0), tiny))
     if include_level:
@@ -318,28 +357,19 @@ def order_envelope_spectrum(windows, fs: float, rpm, n_bins: int = ORDER_BINS, s
     whole band.  Between the spectrum's own
     bins values are linearly interpolated; above fs/2 they are the median (ratio 1).  ``rpm``
     scalar or [n_windows].  Returns [n_windows, n_bins] float32."""
-    from faultgen.analysis.kurtogram import auto_nlevel, fast_kurtogram
-
     w = _as_windows(windows)
     n = w.shape[0]
     fr = np.broadcast_to(np.asarray(rpm, dtype=float) / 60.0, (n,))
     if np.any(~(fr > 0)):
         raise ParameterError("rpm", rpm, "must be positive for every window")
-    if band not in ("kurtogram", "full"):
+    if band not in ENVELOPE_BANDS:
         raise ParameterError("band", band, "must be 'kurtogram' or 'full'")
     orders = np.arange(int(n_bins)) * float(step)
     top = orders[-1] + step
     out = np.empty((n, int(n_bins)), dtype=np.float32)
-    nlevel = auto_nlevel(w.shape[1])
     for i in range(n):
         x = w[i]
-        b = None
-        if band == "kurtogram":
-            min_bw = min(top * fr[i], 0.45 * fs)
-            nlev = max(0, min(nlevel, int(np.floor(np.log2(fs / 2 / min_bw))) + 1))
-            _, fc, bw = fast_kurtogram(x, fs, nlev, min_bandwidth_hz=min_bw)
-            lo, hi = fc - bw / 2, fc + bw / 2
-            b = (lo, hi) if (lo > 0 or hi < 0.99 * fs / 2) else None
+        b = kurtogram_band(x, fs, top * fr[i]) if band == "kurtogram" else None
         freqs, spec = envelope_spectrum(x, fs, band=b)
         o = freqs / fr[i]
         ref = (o >= 0.5) & (o <= orders[-1])

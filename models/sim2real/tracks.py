@@ -4,8 +4,8 @@
 same ``faultgen`` commands a user would type (each step timed):
 
 * **zero-shot** — per task: ``faultgen generate RECIPE`` (faultgen data only), ``faultgen train
-  --model all --prewhiten --min-visibility 0.05 --hop 1024`` (:data:`MIN_VISIBILITY`,
-  :data:`HOP`; the CNN on pre-whitened raw windows, see docs/realdata.md for ``--cnn-input orders``), ``faultgen sim2real-eval``;
+  --model all --prewhiten --min-visibility 0.05 --hop 1024 --envelope-band kurtogram``
+  (:data:`MIN_VISIBILITY`, :data:`HOP`, :data:`ENVELOPE_BAND`; the CNN on pre-whitened raw windows, see docs/realdata.md for ``--cnn-input orders``), ``faultgen sim2real-eval``;
 * **calibrated** — ``faultgen import cwru 97.mat`` and ``faultgen calibrate`` on the healthy CWRU
   97 **only** (``--bearing 6205-2RS --rpm 1796 --fs 12000``), then per task a derived recipe
   (:func:`derived_recipe`: the base recipe plus ``[dataset] calibration = "rig_cwru97.toml"``),
@@ -49,6 +49,9 @@ REPORT = "report.md"
 MIN_VISIBILITY = 0.05
 #: ``faultgen train --hop``: a quarter of the recipes' 4096-sample window, 6-8 windows per 1 s recording
 HOP = 1024
+#: ``faultgen train --envelope-band``: the feature models' envelope features in each window's
+#: fast-kurtogram band (chosen on the synthetic validation splits, docs/realdata.md).
+ENVELOPE_BAND = "kurtogram"
 METRICS = "sim2real_metrics.json"
 
 
@@ -114,7 +117,7 @@ def _task(run: Runner, track, task, recipe: Path, out: Path, realdata: Path, job
         run(f"{track}/{task} generate", "generate", recipe, "--out", ds, "--jobs", jobs, "--overwrite", "--quiet")
     rdir = out / track / task
     run(f"{track}/{task} train", "train", "--data", ds, "--model", "all", "--prewhiten",
-        "--min-visibility", MIN_VISIBILITY, "--hop", HOP, "--out", rdir, "--quiet")
+        "--min-visibility", MIN_VISIBILITY, "--hop", HOP, "--envelope-band", ENVELOPE_BAND, "--out", rdir, "--quiet")
     run(f"{track}/{task} evaluate", "sim2real-eval", "--run", rdir, "--realdata", realdata, "--data", ds,
         "--out", rdir / "real_eval", "--quiet")
     return {"recipe": str(recipe), "dataset": str(ds), "run": str(rdir),
