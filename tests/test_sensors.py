@@ -214,6 +214,27 @@ def test_fault_elsewhere_is_a_periodic_impact_train_at_its_rate():
     assert f[band][np.argmax(ses[0, band])] == pytest.approx(rate, abs=1.0)
 
 
+def test_fault_elsewhere_is_modulated_at_the_shaft_rate():
+    """With ``mod_rate`` (the shaft rate in rig_background) the impacts' amplitudes follow
+    1 + depth cos(2 pi mod_rate t + phase): the squared envelope gains a line at the shaft rate and
+    sidebands rate +- mod_rate; without it there is no line at mod_rate."""
+    from faultgen.analysis.features import envelope_spectrum, peak_near
+
+    fs, rate, fr = 20000.0, 73.0, 17.0
+    lines = {True: [], False: []}
+    for seed in range(8):
+        for modulated in (True, False):
+            x = sensors.periodic_impacts(int(2 * fs), fs, rate, np.random.default_rng(seed),
+                                         mod_rate=fr if modulated else 0.0)
+            assert np.std(x) == pytest.approx(1.0, rel=1e-9)
+            f, ses = envelope_spectrum(x, fs)
+            floor = np.median(ses[0, (f > 5) & (f < 3 * rate)])
+            lines[modulated].append([peak_near(f, ses, c, tol=0.0, min_bins=1)[0] / floor
+                                     for c in (fr, rate - fr, rate + fr)])
+    mod, plain = np.median(lines[True], axis=0), np.median(lines[False], axis=0)
+    assert np.all(mod > 5.0) and np.all(mod > 3 * plain), (mod, plain)
+
+
 def test_fault_elsewhere_reaches_accel_and_keeps_the_label():
     """background_periodic_share > 0 adds impulsive power at a non-bearing rate; the recording stays
     healthy, and share 0 leaves the channel bit-identical (its draws come last)."""

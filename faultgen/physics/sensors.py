@@ -180,7 +180,7 @@ def rig_background(n: int, fs: float, rpm: float, rms: float, rng: np.random.Gen
     if periodic_share > 0:  # drawn after the comb, so recordings without it keep their stream
         order = periodic_order if periodic_order > 0 else elsewhere_order(rng, avoid_orders)
         shares = np.append((1.0 - min(periodic_share, 1.0)) * shares, min(periodic_share, 1.0))
-        parts.append(periodic_impacts(n, fs, order * fr, rng))
+        parts.append(periodic_impacts(n, fs, order * fr, rng, mod_rate=fr))
     x = sum(math.sqrt(w) * unit(c) for w, c in zip(shares, parts))
     return rms * unit(x)
 
@@ -206,11 +206,12 @@ def elsewhere_order(rng: np.random.Generator, avoid_orders=(), gap: float = ELSE
     return r
 
 
-def periodic_impacts(n: int, fs: float, rate: float, rng: np.random.Generator) -> np.ndarray:
+def periodic_impacts(n: int, fs: float, rate: float, rng: np.random.Generator, mod_rate: float = 0.0) -> np.ndarray:
     """Unit-RMS train of impacts every 1/``rate`` s (random start, 1 % timing jitter like slip,
-    random amplitudes 1 +- 0.3, amplitude-modulated at a random depth 0-1 once per train period x
-    a random integer 2-10, as a rotating load zone would), each ringing one random structural
-    resonance at 5-20 % of fs with damping 2-10 %."""
+    random amplitudes 1 +- 0.3), amplitude-modulated at a random depth 0-1 at ``mod_rate`` [Hz]
+    (the shaft rate in :func:`rig_background`: a damaged bearing or gear elsewhere on the machine
+    meets its load zone, or a rotating load, once per shaft turn; 0 = no modulation), each ringing
+    one random structural resonance at 5-20 % of fs with damping 2-10 %."""
     x = np.zeros(n)
     if rate <= 0:
         return x
@@ -219,8 +220,9 @@ def periodic_impacts(n: int, fs: float, rate: float, rng: np.random.Generator) -
     t = t + rng.normal(0.0, 0.01 * period, t.size)
     t = t[(t >= 0) & (t < n)]
     amp = 1.0 + 0.3 * rng.standard_normal(t.size)
-    depth, mod = rng.uniform(0.0, 1.0), int(rng.integers(2, 11))
-    amp = amp * (1.0 + depth * np.cos(2 * math.pi * np.arange(t.size) / mod + rng.uniform(0, 2 * math.pi)))
+    depth, phase = rng.uniform(0.0, 1.0), rng.uniform(0, 2 * math.pi)
+    if mod_rate > 0:
+        amp = amp * (1.0 + depth * np.cos(2 * math.pi * mod_rate * t / fs + phase))
     np.add.at(x, t.astype(int), amp)
     x = sensor_resonance(x, fs, rng.uniform(0.05, 0.2) * fs, rng.uniform(0.02, 0.1))
     sd = np.std(x)
