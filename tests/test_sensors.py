@@ -169,6 +169,20 @@ def test_background_impacts_rate_and_spectrum_shape():
     assert ratio == pytest.approx(4.0, rel=0.25)  # f^-2: an octave is a factor 4
 
 
+def test_pink_noise_spectral_draw_is_white_noise_shaped():
+    """The frequency-domain draw has the statistics of the spectrum of white Gaussian samples:
+    with slope 0 and no cut the record is (after unit-RMS scaling) white Gaussian noise -- flat
+    mean periodogram, Gaussian samples, no correlation between neighbours; odd and even lengths."""
+    for n in (4096, 4097):
+        xs = np.array([sensors.pink_noise(n, 1000.0, np.random.default_rng(s), f_min=1e-9, slope=0.0)
+                       for s in range(300)])
+        assert xs.shape == (300, n) and np.allclose(xs.std(axis=1), 1.0)
+        p = np.mean(np.abs(np.fft.rfft(xs, axis=1)) ** 2, axis=0)[1:] / n
+        assert abs(np.mean(p) - 1.0) < 0.02 and np.percentile(p, 99) < 1.5  # flat (300 draws: +-0.1 per bin)
+        assert _kurt(xs.ravel()) == pytest.approx(3.0, abs=0.05)
+        assert abs(np.mean(xs[:, 1:] * xs[:, :-1])) < 0.01
+
+
 def test_background_parameters_reach_the_accel_channel():
     base = dict(bearing="6205-2RS", rpm=1800.0, housing_mass=2.0, background_rms=1.0, fs=20000.0,
                 duration=0.5, settle_time=0.05, seed=5)

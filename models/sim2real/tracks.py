@@ -47,7 +47,7 @@ REPORT = "report.md"
 #: ``faultgen train --min-visibility``: drop faulty training recordings whose spall loses < 5 % of the
 #: most loaded ball's load (statically invisible, docs/results.md#fault-visibility): their label is noise.
 MIN_VISIBILITY = 0.05
-#: ``faultgen train --hop``: a quarter of the recipes' 4096-sample window, 6-8 windows per 1 s recording
+#: ``faultgen train --hop``: 1024 samples, 8 windows of 4096 (binary) or 4 of 8192 (4-class) per 1 s recording
 HOP = 1024
 #: ``faultgen train --envelope-band``: the feature models' envelope features in each window's
 #: fast-kurtogram band (chosen on the synthetic validation splits, docs/realdata.md).
