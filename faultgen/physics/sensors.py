@@ -42,14 +42,8 @@ def resonance_coefficients(f_n: float, zeta: float, fs: float):
 def pink_noise(n: int, fs: float, rng: np.random.Generator, f_min: float = 1.0, slope: float = 1.0,
                low_cut: float = 0.0) -> np.ndarray:
     """Unit-RMS coloured noise: power spectral density ~ f^-slope above f_min (slope 1 = pink),
-    flat below f_min, and none below ``low_cut`` [Hz] (0 = no cut).  Drawn in the frequency domain:
-    the spectrum of n white N(0, 1) samples has independent bins with real and imaginary parts
-    N(0, n/2) (0 < k < n/2; the Nyquist bin of an even n is real, N(0, n)), so one complex Gaussian
-    per bin replaces the forward FFT of a white record (the same distribution), then one inverse FFT."""
-    m = n // 2 + 1
-    spec = rng.standard_normal(2 * m).view(np.complex128) * math.sqrt(n / 2)
-    if n % 2 == 0:
-        spec[-1] = spec[-1].real * math.sqrt(2.0)
+    flat below f_min, and none below ``low_cut`` [Hz] (0 = no cut)."""
+    spec = np.fft.rfft(rng.standard_normal(n))
     f = np.fft.rfftfreq(n, 1 / fs)
     spec *= np.maximum(f, f_min) ** (-0.5 * slope)
     spec[0] = 0.0
