@@ -136,15 +136,11 @@ class FeatureModel(TrainedModel):
 
     def __init__(self, name, spec, classes=DEFAULT_CLASSES, n_harmonics: int = baselines.N_HARMONICS,
                  mode: str = MULTICLASS, envelope_band: str = baselines.ENVELOPE_BAND):
-        from faultgen.analysis.features import ENVELOPE_BANDS
-
         if name not in baselines.FEATURE_MODELS:
             raise FaultgenError(f"unknown feature model {name!r}; expected one of {baselines.FEATURE_MODELS}")
-        if envelope_band not in ENVELOPE_BANDS:
-            raise ParameterError("envelope_band", envelope_band, f"must be one of {', '.join(ENVELOPE_BANDS)}")
         super().__init__(name, spec, classes, mode)
         self.n_harmonics = int(n_harmonics)
-        self.envelope_band = envelope_band
+        self.envelope_band = baselines.check_envelope_band(envelope_band)
         self.pipeline = None
         self.feature_names = None
 

@@ -161,25 +161,32 @@ def _short(params: dict) -> dict:
 ENVELOPE_BAND = "full"
 
 
+def check_envelope_band(envelope_band: str) -> str:
+    """``envelope_band`` if it is one of :data:`faultgen.analysis.features.ENVELOPE_BANDS`, else a
+    ParameterError naming the field."""
+    from faultgen.analysis.features import ENVELOPE_BANDS
+
+    if envelope_band not in ENVELOPE_BANDS:
+        raise ParameterError("envelope_band", envelope_band, f"must be one of {', '.join(ENVELOPE_BANDS)}")
+    return envelope_band
+
+
 def envelope_windows(windows, n_harmonics: int = N_HARMONICS, envelope_band: str = ENVELOPE_BAND):
     """The signals of the envelope features: ``windows.X`` (``full``) or each window band-passed to
     its fast-kurtogram band among bands wide enough for every line of the features
     (``kurtogram``: (n_harmonics + 1) x the highest characteristic order of the window's bearing,
     BPFI or 2 x BSF, :func:`faultgen.analysis.features.band_limited_windows`).  Cached."""
-    from faultgen.analysis.features import ENVELOPE_BANDS, band_limited_windows
+    from faultgen.analysis.features import band_limited_windows
 
     from .windows import ORDER_NAMES
 
-    if envelope_band not in ENVELOPE_BANDS:
-        raise ParameterError("envelope_band", envelope_band, f"must be one of {', '.join(ENVELOPE_BANDS)}")
-    if envelope_band == "full":
+    if check_envelope_band(envelope_band) == "full":
         return windows.X
     key = ("envelope_windows", int(n_harmonics), envelope_band)
     if key not in windows.cache:
         top = np.max(np.column_stack([windows.bpfo_order] + [windows.orders[:, ORDER_NAMES.index(c)] * m
                                                               for c, m in EXTRA_FAMILIES.values()]), axis=1)
-        if not np.all(np.isfinite(top) & (top > 0)):
-            top = np.where(np.isfinite(top) & (top > 0), top, np.nanmax(windows.bpfo_order))
+        top = np.where(np.isfinite(top) & (top > 0), top, np.nanmax(windows.bpfo_order))
         windows.cache[key] = band_limited_windows(windows.X, windows.fs, windows.rpm, (int(n_harmonics) + 1) * top)
     return windows.cache[key]
 

@@ -592,10 +592,9 @@ def static_visibility(sysa: SystemArrays, bearing: int = 1) -> float:
 
     br = sysa.bearings[bearing]
     us = [sysa.u0]
-    u_rot = getattr(sysa, "u_rot", None)
-    if u_rot is not None:
+    if sysa.u_rot is not None:
         phi = 2 * math.pi * np.arange(VISIBILITY_ANGLES) / VISIBILITY_ANGLES
-        us = [sysa.u0 + math.cos(p) * u_rot[0] + math.sin(p) * u_rot[1] for p in phi]
+        us = [sysa.u0 + math.cos(p) * sysa.u_rot[0] + math.sin(p) * sysa.u_rot[1] for p in phi]
     rel = [(u[br["ix"]] - (u[br["hx"]] if br["hx"] >= 0 else 0.0),
             u[br["iy"]] - (u[br["hy"]] if br["hy"] >= 0 else 0.0)) for u in us]
     d_max = max(math.hypot(rx, ry) for rx, ry in rel) - br["cr"]
