@@ -345,3 +345,26 @@ def test_sine_by_blocks_equals_the_sine(f, phase, n, fs):
     x = sensors.sine(f, phase, n, fs)
     assert x.shape == (n,)
     np.testing.assert_allclose(x, np.sin(2 * math.pi * f * np.arange(n) / fs + phase), rtol=0, atol=1e-10)
+
+
+@pytest.mark.parametrize("n, fs", [(96000, 96000.0), (100001, 48000.0), (10, 12000.0), (1023, 12000.0)])
+def test_sines_is_the_sum_of_the_sines(n, fs):
+    """sensors.sines (one numba pass per component over sine's block tables) = the sum of
+    amp * np.sin of each argument (to the argument's rounding, as sine) and = the loop of
+    ``out += amp * sine(...)`` it replaces (to the last bits: 1e-14 of the summed amplitudes),
+    added onto ``out`` when given."""
+    rng = np.random.default_rng(n)
+    f = rng.uniform(0.0, 0.45 * fs, 4)
+    ph = rng.uniform(0, 2 * math.pi, 4)
+    a = rng.rayleigh(1.0, 4)
+    k = np.arange(n)
+    direct = sum(ai * np.sin(2 * math.pi * fi * k / fs + pi) for fi, pi, ai in zip(f, ph, a))
+    np.testing.assert_allclose(sensors.sines(f, ph, a, n, fs), direct, rtol=0, atol=1e-10 * a.sum())
+    loop = np.zeros(n)
+    for fi, pi, ai in zip(f, ph, a):
+        loop += ai * sensors.sine(fi, pi, n, fs)
+    np.testing.assert_allclose(sensors.sines(f, ph, a, n, fs), loop, rtol=0, atol=1e-14 * a.sum())
+    base = rng.standard_normal(n)
+    np.testing.assert_allclose(sensors.sines(f[:1], ph[:1], a[:1], n, fs, out=base.copy()),
+                               base + a[0] * sensors.sine(f[0], ph[0], n, fs), rtol=0, atol=1e-14 * a[0])
+    assert not np.any(sensors.sines([], [], [], n, fs))

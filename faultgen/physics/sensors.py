@@ -14,6 +14,8 @@ import math
 import numpy as np
 import scipy.signal as ssig
 
+from faultgen.core.signals import add_sine_tables
+
 
 def sensor_resonance(a_base: np.ndarray, fs: float, f_n: float, zeta: float) -> np.ndarray:
     """Absolute acceleration of an SDOF (f_n [Hz], damping ratio zeta) on a base moving with
@@ -118,6 +120,23 @@ def sine(f: float, phase: float, n: int, fs: float) -> np.ndarray:
     return (outer[:, None] * inner[None, :]).imag.ravel()[:n]
 
 
+def sines(freqs, phases, amps, n: int, fs: float, out=None) -> np.ndarray:
+    """``out`` (zeros if None) + sum_i amps[i] sin(2 pi freqs[i] k / fs + phases[i]), k = 0..n-1:
+    :func:`sine`'s block tables summed in one numba pass per component
+    (:func:`faultgen.core.signals.add_sine_tables`), without an array per sinusoid."""
+    out = np.zeros(n) if out is None else out
+    freqs, phases = np.asarray(freqs, float), np.asarray(phases, float)
+    if freqs.size == 0 or n == 0:
+        return out
+    w = 2 * math.pi * freqs / fs
+    blocks = -(-n // SINE_BLOCK)
+    inner = np.exp(1j * w[:, None] * np.arange(SINE_BLOCK))
+    outer = np.exp(1j * (w[:, None] * SINE_BLOCK * np.arange(blocks) + phases[:, None]))
+    return add_sine_tables(out, np.asarray(amps, float), np.ascontiguousarray(outer.real),
+                           np.ascontiguousarray(outer.imag), np.ascontiguousarray(inner.real),
+                           np.ascontiguousarray(inner.imag))
+
+
 def rig_background(n: int, fs: float, rpm: float, rms: float, rng: np.random.Generator,
                    harmonics: int = 5, *, impact_share: float = DEFAULT_IMPACT_SHARE,
                    impact_rate: float = DEFAULT_IMPACT_RATE, harmonic_share=None, tone_share=None,
@@ -152,19 +171,15 @@ def rig_background(n: int, fs: float, rpm: float, rms: float, rng: np.random.Gen
         sd = np.std(x)
         return x / sd if sd > 0 else x
 
-    h = np.zeros(n)
-    for k in range(1, harmonics + 1):
-        if k * fr < fs / 2:
-            amp = rng.rayleigh(1.0 / k)
-            h += amp * sine(k * fr, rng.uniform(0, 2 * math.pi), n, fs)
+    orders = [k for k in range(1, harmonics + 1) if k * fr < fs / 2]
+    amp_phase = [(rng.rayleigh(1.0 / k), rng.uniform(0, 2 * math.pi)) for k in orders]  # amplitude, then phase
+    h = sines([k * fr for k in orders], [p for _, p in amp_phase], [a for a, _ in amp_phase], n, fs)
     depth = rng.uniform(0.0, 0.6)
     noise = pink_noise(n, fs, rng, slope=slope, low_cut=low_cut)
-    noise = noise * (1 + depth * sine(fr, rng.uniform(0, 2 * math.pi), n, fs))
-    tones = np.zeros(n)
-    for _ in range(int(rng.integers(1, 5))):
-        f = rng.uniform(20.0, 0.45 * fs)
-        amp = rng.rayleigh(1.0)
-        tones += amp * sine(f, rng.uniform(0, 2 * math.pi), n, fs)
+    noise = noise * sines([fr], [rng.uniform(0, 2 * math.pi)], [depth], n, fs, out=np.ones(n))
+    tone_fap = [(rng.uniform(20.0, 0.45 * fs), rng.rayleigh(1.0), rng.uniform(0, 2 * math.pi))
+                for _ in range(int(rng.integers(1, 5)))]  # frequency, amplitude, phase
+    tones = sines([f for f, _, _ in tone_fap], [p for _, _, p in tone_fap], [a for _, a, _ in tone_fap], n, fs)
     impacts = np.zeros(n)
     k_imp = rng.poisson(impact_rate * n / fs)
     if k_imp:
