@@ -260,6 +260,11 @@ PARAMETERS: dict[str, Parameter] = {p.name: p for p in [
       "load rotating at the shaft rate at the test bearing (a coupling's or overhung part's imbalance, "
       "misalignment), amplitude as a fraction of its static load (radial load + half the rotor weight)",
       low=0.0, high=10.0),
+    # -- spin-axis wander of a ball spot (faultgen.core.dynamics, DEFECT_BALL) ------------------------
+    P("ball_off_track", "defect", "float", 0.0,
+      "share of the ball's spin revolutions in which its spot runs beside the rolling track and meets "
+      "neither race (the spin axis wanders; independent per revolution; 0 = on the track every "
+      "revolution)", low=0.0, high=1.0, high_open=True),
 ]}
 del P
 

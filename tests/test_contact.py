@@ -99,3 +99,33 @@ def test_defect_adds_deflection_eq10():
     assert fx == pytest.approx(_expected_fx(b, x, extra), rel=1e-12)
     fx_healthy = _expected_fx(b, x)
     assert abs(fx) < abs(fx_healthy)  # the ball over the spall is unloaded
+
+
+def test_ball_spot_off_track_in_the_revolutions_the_hash_names():
+    """Spin-axis wander (``ball_off_track``): at the middle of the spot's outer-race contact of
+    each spin revolution k the contact force is the spalled ball's (C_d removed) when
+    SplitMix64(k, seed) >= off_track -- written apart from the kernel in
+    :func:`faultgen.physics.reference.splitmix_unit` -- and the healthy ball's otherwise; over 600
+    revolutions the share off the track matches ``off_track`` (binomial, 4 sigma); SplitMix64 itself
+    against its published first output for seed 0 (0xE220A8397B1DCDAF)."""
+    from faultgen import core
+    from faultgen.physics.reference import splitmix_unit
+    from faultgen.physics.simulate import ball_defect_record, ball_track_seed, single_bearing_system
+
+    assert core.unit_hash(0, 1) == (0xE220A8397B1DCDAF >> 11) / 2.0 ** 53 == splitmix_unit(0, 1)
+    b = get_bearing("paper")
+    off, seed, spin = 0.4, ball_track_seed(7), 300.0
+    de = ball_defect_record(b, 0, 0.0, 1.0e-3, 0.2e-3, "rectangular", spin, off_track=off, track_seed=seed)
+    system = single_bearing_system(b, defects=[de])  # cage at rest, ball 0 on +x
+    healthy = single_bearing_system(b)
+    y = np.array([b.clearance + 10e-6, 0.0, 0.0, 0.0])
+    f_healthy = core.bearing_force(0, 0.0, 0.0, 1.0, y, healthy)[0]
+    ks = np.arange(600)
+    # raw spot angle angle0 + spin t = 2 pi k + span / 2 at the contact's middle
+    t_mid = (2 * math.pi * ks + 0.5 * de["span"] - de["angle0"]) / spin
+    on = np.array([core.bearing_force(0, t, t, 1.0, y, system)[0] != f_healthy for t in t_mid])
+    assert np.array_equal(on, [splitmix_unit(int(k), seed) >= off for k in ks])
+    assert abs((~on).mean() - off) < 4 * math.sqrt(off * (1 - off) / ks.size)
+    de0 = ball_defect_record(b, 0, 0.0, 1.0e-3, 0.2e-3, "rectangular", spin)  # off_track 0: every revolution
+    s0 = single_bearing_system(b, defects=[de0])
+    assert all(core.bearing_force(0, t, t, 1.0, y, s0)[0] != f_healthy for t in t_mid[:50])

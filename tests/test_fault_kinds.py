@@ -146,6 +146,7 @@ T = 0.02
 # so the spalled ball stays partly loaded and the response depends on the drop itself (with 1 mm
 # spalls the ball is simply unloaded and C_d could be off by 10 % unnoticed)
 W = 0.18e-3
+OFF_TRACK_SEED = 4
 CASES = {
     "inner": dict(fault="inner", inner_defect_width=W),
     "inner-geometric": dict(fault="inner", inner_defect_width=W, defect_profile="geometric"),
@@ -158,6 +159,10 @@ CASES = {
         fault="ball+inner+outer", defect_ball=6, ball_defect_phase=2.0, ball_defect_width=W, inner_defect_width=W,
         speed_fluctuation=0.05, speed_fluctuation_hz=40.0, slip=0.01, ball_jitter=0.02, housing_mass=2.0, seed=5),
     "cage+inner": dict(fault="cage+inner", inner_defect_width=W, cage_irregularity=0.1, cage_irregularity_phase=1.0),
+    # spin-axis wander: with this seed the spot is on the track in the spin revolution of one contact
+    # and beside it in the other's (test_ball_off_track_drops_one_contact)
+    "ball-off-track": dict(fault="ball", defect_ball=6, ball_defect_phase=2.0 + math.pi, ball_defect_width=W,
+                           ball_off_track=0.5, seed=OFF_TRACK_SEED),
 }
 
 
@@ -191,6 +196,23 @@ def test_dopri_matches_dop853(case):
     s2.bearings["cage_mod"] *= 0.9
     off = integrate(s2, sc.replace(rtol=1e-9), t_start=0.0, t_stop=T, fs_int=FS_INT)
     assert _rel_err(off.disp, ref) > 100 * _rel_err(tight.disp, ref)
+
+
+def test_ball_off_track_drops_one_contact():
+    """The "ball-off-track" case differs from the spot on the track every revolution only after
+    the first of its two contacts, and still differs from a healthy bearing: one spin revolution
+    on the track, one beside it."""
+    kw = dict(settle_time=0.0, duration=T, **CASES["ball-off-track"])
+    runs = {k: integrate(build_system(Scenario(**v)), Scenario(**v), t_start=0.0, t_stop=T, fs_int=FS_INT).disp
+            for k, v in (("wander", kw), ("on", {**kw, "ball_off_track": 0.0}),
+                         ("healthy", {**kw, "fault": "healthy"}))}
+    ptp = np.ptp(runs["on"], axis=1, keepdims=True)
+    diff_on = np.max(np.abs(runs["wander"] - runs["on"]) / ptp, axis=0)
+    diff_healthy = np.max(np.abs(runs["wander"] - runs["healthy"]) / ptp, axis=0)
+    assert diff_on.max() > 0.01 and diff_healthy.max() > 0.01
+    first_on = int(np.argmax(diff_on > 1e-9))
+    first_healthy = int(np.argmax(diff_healthy > 1e-9))
+    assert first_on != first_healthy  # one contact kept (the other run's), one dropped
 
 
 def test_rk4_matches_dop853(case):

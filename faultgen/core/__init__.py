@@ -8,4 +8,5 @@ from faultgen.core.dynamics import (  # noqa: F401
     EMIT_DENSE, EMIT_DENSE_DERIVATIVE, EMIT_HERMITE_RHS, PROFILE_GEOMETRIC, PROFILE_RECTANGULAR, STATUS_MESSAGES,
     System,
     bearing_force, integrate_dopri, integrate_rk4, make_system, rhs, rotation_time, static_jacobian, static_residual,
+    unit_hash,
 )

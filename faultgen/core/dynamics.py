@@ -52,7 +52,12 @@ rectangular profile [m], ``width`` W and ``depth`` H [m]; per kind:
   of the ball's outward radial direction past the spot's leading edge, on the ball: the spot
   faces the outer race while g (mod 2 pi) < span and the inner race while 0 <= g - pi < span,
   span = W / r (the same relative-angle test as a ball passing a race spall).
-  ``cd`` is C_d against the outer race, ``cd_inner`` against the inner race.
+  ``cd`` is C_d against the outer race, ``cd_inner`` against the inner race.  The ball's spin
+  axis is not fixed (balls roll in all directions, which is why they wear evenly), so the spot
+  leaves the rolling track and comes back: in spin revolution k = floor((angle0 + omega_s phi) /
+  2 pi + 1/4) (its ends where the spot faces neither race: span <= 1 rad < pi / 2) it touches
+  neither race when :func:`unit_hash` (k, ``track_seed``) < ``off_track`` (the share of
+  revolutions off the track, independent per revolution; 0 = on it every revolution).
 
 Cage fault (a worn or eccentric cage, the irregularity repeating once per cage revolution): the
 cage angle is theta_c = theta0 + omega_c phi + eps sin(omega_c phi + psi_c), so the balls run
@@ -114,6 +119,7 @@ DEFECT_DTYPE = np.dtype([
     ("kind", np.int64), ("profile", np.int64), ("ball", np.int64),
     ("angle0", np.float64), ("speed", np.float64), ("span", np.float64), ("cd", np.float64),
     ("cd_inner", np.float64), ("width", np.float64), ("depth", np.float64),
+    ("off_track", np.float64), ("track_seed", np.int64),
 ], align=True)
 
 TWO_PI = 2.0 * math.pi
@@ -209,6 +215,18 @@ def make_system(n, ABT, MinvT, a_static, a_cos, a_sin, omega, fm, bearings, boff
     return System(n, _padded(_f64(ABT, 2), n), _padded(_f64(MinvT, 2), n), _f64(a_static, 1), _f64(a_cos, 1),
                   _f64(a_sin, 1),
                   float(omega), _f64(fm, 1), bearings, boff, np.cos(boff), np.sin(boff), defects)
+
+
+@njit(cache=True, inline='always')
+def unit_hash(k, seed):
+    """A uniform number in [0, 1) fixed by the integers (k, seed): SplitMix64 of
+    k + seed * 0x9E3779B97F4A7C15 (mod 2^64), its top 53 bits / 2^53.  Stateless, so the kernels
+    draw per-event randomness (which spin revolution a ball spot is off its track) at any time."""
+    z = np.uint64(k) + np.uint64(seed) * np.uint64(0x9E3779B97F4A7C15)
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    z = z ^ (z >> np.uint64(31))
+    return float(z >> np.uint64(11)) * (1.0 / 9007199254740992.0)
 
 
 @njit(cache=True, inline='always')
@@ -350,8 +368,12 @@ def _bearing_force_cage(b, t, t_flag, sf, y, n, bearings, boff, bco, bso, defect
             elif kind == DEFECT_BALL:
                 if j == de.ball:
                     g = de.angle0 + de.speed * tf
+                    on = de.off_track == 0.0 or \
+                        unit_hash(np.int64(math.floor(g / TWO_PI + 0.25)), de.track_seed) >= de.off_track
                     g -= TWO_PI * math.floor(g / TWO_PI)
-                    if g < de.span:  # the spot faces the outer race
+                    if not on:
+                        pass  # this spin revolution the spot runs beside the rolling track
+                    elif g < de.span:  # the spot faces the outer race
                         if geometric:
                             psi = min(g, de.span - g)
                             d -= min(_drop_ball_spot(br.ball_radius, br.r_outer, psi, -1.0), de.depth)

@@ -162,6 +162,11 @@ class NumpyModel:
                     j = de["ball"]
                     extra = (self._spot_drop(row, de, float(_wrap(g)), row["r_outer"], True)
                              + self._spot_drop(row, de, float(_wrap(g - math.pi)), row["r_inner"], False))
+                    if de["off_track"] > 0:  # spin revolution from a quarter turn before the outer contact
+                        half = de["width"] / (2 * row["ball_radius"])
+                        k = math.floor((float(g) + half) / (2 * math.pi) + 0.25)
+                        if splitmix_unit(k, int(de["track_seed"])) < de["off_track"]:
+                            extra = 0.0
                     delta = delta.copy()
                     delta[j] -= extra
                     continue
@@ -200,6 +205,17 @@ class NumpyModel:
         f = (self.f_static + sf * sf * (self.f_cos * math.cos(self.omega * ph) + self.f_sin * math.sin(self.omega * ph))
              - self.K @ u - self.CG @ v + self.contact(t, u, v))
         return np.concatenate([v, self.Minv @ f])
+
+
+def splitmix_unit(k: int, seed: int) -> float:
+    """[0, 1) number of (k, seed) in Python integers: SplitMix64's mix of k + seed * golden gamma
+    (mod 2^64), top 53 bits -- written apart from the kernels' :func:`faultgen.core.unit_hash`."""
+    mask = (1 << 64) - 1
+    z = (k + seed * 0x9E3779B97F4A7C15) & mask
+    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & mask
+    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & mask
+    z ^= z >> 31
+    return (z >> 11) / float(1 << 53)
 
 
 def _wrap(a):

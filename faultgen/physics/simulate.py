@@ -150,12 +150,14 @@ def ball_spin_speed(b: Bearing, omega_shaft, slip=0.0):
     return omega_shaft * b.frequency_factors()["bsf"] * (1.0 - slip)
 
 
-def ball_defect_record(b: Bearing, ball, phase, width, depth, profile, spin_speed):
+def ball_defect_record(b: Bearing, ball, phase, width, depth, profile, spin_speed, off_track=0.0, track_seed=0):
     """Defect-table row of a spot on ball ``ball`` spinning at ``spin_speed`` [rad/s] relative to
     the cage.  ``phase`` [rad]: angle of the spot's centre from the ball's outward radial direction
     at phi = 0, counted so that the centre reaches the outer-race contact at phi = phase / spin_speed
     (and the inner-race contact half a spin later).  The core's ``angle0`` is the angle of the
-    outward direction past the spot's leading edge: span / 2 - phase."""
+    outward direction past the spot's leading edge: span / 2 - phase.  ``off_track``: share of the
+    spin revolutions in which the spot runs beside the rolling track (which ones: ``track_seed``,
+    :func:`faultgen.core.unit_hash`)."""
     rec = np.zeros((), dtype=core.DEFECT_DTYPE)
     span = width / (b.ball_diameter / 2)
     rec["kind"] = core.DEFECT_BALL
@@ -167,7 +169,15 @@ def ball_defect_record(b: Bearing, ball, phase, width, depth, profile, spin_spee
     rec["cd"], rec["cd_inner"] = ball_spot_drops(b, width, depth)
     rec["width"] = width
     rec["depth"] = depth
+    rec["off_track"] = off_track
+    rec["track_seed"] = track_seed
     return rec
+
+
+def ball_track_seed(seed: int) -> int:
+    """The ``track_seed`` of a recording's ball spot: its own stream of the recording seed (no draw
+    from the other streams, so recordings without the spin-axis wander keep their bytes)."""
+    return int(np.random.SeedSequence([seed, 0xB0FF]).generate_state(1, np.uint64)[0] >> np.uint64(1))
 
 
 def scenario_defects(sc: Scenario, b: Bearing, omega_shaft):
@@ -182,7 +192,8 @@ def scenario_defects(sc: Scenario, b: Bearing, omega_shaft):
     if "ball" in kinds:
         rows.append(ball_defect_record(b, sc.defect_ball, sc.ball_defect_phase, sc.ball_defect_width,
                                        sc.ball_defect_depth, sc.defect_profile,
-                                       ball_spin_speed(b, omega_shaft, sc.slip)))
+                                       ball_spin_speed(b, omega_shaft, sc.slip), sc.ball_off_track,
+                                       ball_track_seed(sc.seed)))
     return rows
 
 
