@@ -349,10 +349,9 @@ def test_sine_by_blocks_equals_the_sine(f, phase, n, fs):
 
 @pytest.mark.parametrize("n, fs", [(96000, 96000.0), (100001, 48000.0), (10, 12000.0), (1023, 12000.0)])
 def test_sines_is_the_sum_of_the_sines(n, fs):
-    """sensors.sines (one numba pass per component over sine's block tables) = the sum of
-    amp * np.sin of each argument (to the argument's rounding, as sine) and = the loop of
-    ``out += amp * sine(...)`` it replaces (to the last bits: 1e-14 of the summed amplitudes),
-    added onto ``out`` when given."""
+    """sensors.sines (block tables, one numba pass per component) = the sum of amp * np.sin of each
+    argument (to the argument's rounding) and = the sum of its one-component calls (to the last
+    bits: 1e-14 of the summed amplitudes), added onto ``out`` when given."""
     rng = np.random.default_rng(n)
     f = rng.uniform(0.0, 0.45 * fs, 4)
     ph = rng.uniform(0, 2 * math.pi, 4)

@@ -1,7 +1,7 @@
 """Numba kernels for the measurement chain's synthetic signals (plain floats and arrays only).
 
 :func:`add_sine_tables` accumulates sums of sinusoids from the block tables of
-:func:`faultgen.physics.sensors.sine`: one pass over the output for every component, no complex
+:func:`faultgen.physics.sensors.sines`: one pass over the output for every component, no complex
 temporaries (the rig background draws up to 10 sinusoids per recording).
 """
 from __future__ import annotations

@@ -104,26 +104,21 @@ def background_shares(rng: np.random.Generator, impact_share: float, harmonic_sh
     return w
 
 
-#: Block length of :func:`sine` (samples).
+#: Block length of :func:`sines` (samples).
 SINE_BLOCK = 1024
 
 
 def sine(f: float, phase: float, n: int, fs: float) -> np.ndarray:
-    """sin(2 pi f k / fs + phase), k = 0..n-1, as Im(e^{i (w B b + phase)} e^{i w j}) for k = B b + j:
-    two short tables of complex exponentials and one product per sample instead of a sine per
-    sample (4x faster for a second at 96 kHz; equal to np.sin to rounding, ~1e-15 of the
-    amplitude: the argument w k is formed in float64 either way)."""
-    w = 2 * math.pi * f / fs
-    blocks = -(-n // SINE_BLOCK)
-    inner = np.exp(1j * w * np.arange(SINE_BLOCK))
-    outer = np.exp(1j * (w * SINE_BLOCK * np.arange(blocks) + phase))
-    return (outer[:, None] * inner[None, :]).imag.ravel()[:n]
+    """sin(2 pi f k / fs + phase), k = 0..n-1: :func:`sines` of one component."""
+    return sines([f], [phase], [1.0], n, fs)
 
 
 def sines(freqs, phases, amps, n: int, fs: float, out=None) -> np.ndarray:
-    """``out`` (zeros if None) + sum_i amps[i] sin(2 pi freqs[i] k / fs + phases[i]), k = 0..n-1:
-    :func:`sine`'s block tables summed in one numba pass per component
-    (:func:`faultgen.core.signals.add_sine_tables`), without an array per sinusoid."""
+    """``out`` (zeros if None) + sum_i amps[i] sin(2 pi freqs[i] k / fs + phases[i]), k = 0..n-1,
+    as Im(e^{i (w B b + phase)} e^{i w j}) for k = B b + j: two short tables of complex exponentials
+    per component and one product per sample instead of a sine per sample, summed in one numba
+    pass per component (:func:`faultgen.core.signals.add_sine_tables`) without an array per
+    sinusoid; equal to np.sin to rounding (the argument w k is formed in float64 either way)."""
     out = np.zeros(n) if out is None else out
     freqs, phases = np.asarray(freqs, float), np.asarray(phases, float)
     if freqs.size == 0 or n == 0:
