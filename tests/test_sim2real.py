@@ -300,3 +300,26 @@ def test_tracks_reuse_a_dataset_only_from_this_code(tmp_path):
     t = man.stat().st_mtime
     os.utime(recipe, (t + 10, t + 10))  # recipe edited after the dataset
     assert _dataset_stale(man, recipe)
+
+
+def test_recipe_change_rule_decides_on_both_splits():
+    """models.sim2real.crosscheck.decide: adopt iff B gains >= 0.01 on its own split and loses
+    <= 0.02 on A's (means over the models); balanced accuracy = mean per-class recall."""
+    from models.sim2real.crosscheck import balanced_accuracy, decide
+
+    assert balanced_accuracy(["h", "h", "o", "o", "o", "o"], ["h", "o", "o", "o", "o", "h"]) == pytest.approx(
+        (0.5 + 0.75) / 2)
+
+    def sc(new_gain, old_change):
+        s = {}
+        for i, m in enumerate(("logreg", "forest", "gboost")):
+            s[(m, "A", "B")], s[(m, "A", "A")] = 0.7 + 0.01 * i, 0.8
+            s[(m, "B", "B")] = s[(m, "A", "B")] + new_gain + (0.004 if i == 0 else -0.002)  # mean = new_gain
+            s[(m, "B", "A")] = 0.8 + old_change
+        return s
+    assert decide(sc(0.02, 0.0))["adopt"]
+    assert decide(sc(0.02, -0.015))["adopt"]
+    assert not decide(sc(0.005, 0.0))["adopt"]  # too small a gain on the new split
+    assert not decide(sc(0.05, -0.03))["adopt"]  # loses on the old split
+    d = decide(sc(0.012, -0.01))
+    assert d["gain_on_new"] == pytest.approx(0.012) and d["change_on_old"] == pytest.approx(-0.01)
