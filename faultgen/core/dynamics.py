@@ -368,23 +368,22 @@ def _bearing_force_cage(b, t, t_flag, sf, y, n, bearings, boff, bco, bso, defect
             elif kind == DEFECT_BALL:
                 if j == de.ball:
                     g = de.angle0 + de.speed * tf
-                    on = de.off_track == 0.0 or \
-                        unit_hash(np.int64(math.floor(g / TWO_PI + 0.25)), de.track_seed) >= de.off_track
-                    g -= TWO_PI * math.floor(g / TWO_PI)
-                    if not on:
-                        pass  # this spin revolution the spot runs beside the rolling track
-                    elif g < de.span:  # the spot faces the outer race
-                        if geometric:
-                            psi = min(g, de.span - g)
-                            d -= min(_drop_ball_spot(br.ball_radius, br.r_outer, psi, -1.0), de.depth)
-                        else:
-                            d -= de.cd
-                    elif g >= math.pi and g - math.pi < de.span:  # the spot faces the inner race
-                        if geometric:
-                            psi = min(g - math.pi, de.span - (g - math.pi))
-                            d -= min(_drop_ball_spot(br.ball_radius, br.r_inner, psi, 1.0), de.depth)
-                        else:
-                            d -= de.cd_inner
+                    # the spot is on the rolling track in this spin revolution (off_track = 0: in every one)
+                    if de.off_track == 0.0 or \
+                            unit_hash(np.int64(math.floor(g / TWO_PI + 0.25)), de.track_seed) >= de.off_track:
+                        g -= TWO_PI * math.floor(g / TWO_PI)
+                        if g < de.span:  # the spot faces the outer race
+                            if geometric:
+                                psi = min(g, de.span - g)
+                                d -= min(_drop_ball_spot(br.ball_radius, br.r_outer, psi, -1.0), de.depth)
+                            else:
+                                d -= de.cd
+                        elif g >= math.pi and g - math.pi < de.span:  # the spot faces the inner race
+                            if geometric:
+                                psi = min(g - math.pi, de.span - (g - math.pi))
+                                d -= min(_drop_ball_spot(br.ball_radius, br.r_inner, psi, 1.0), de.depth)
+                            else:
+                                d -= de.cd_inner
         if d > 0.0:
             dd = rvx * cj + rvy * sj + wcv * sf * (-rx * sj + ry * cj)
             q = kb * d * math.sqrt(d) * (1.0 + lam * dd)
