@@ -150,6 +150,33 @@ def test_import_fake_realdata(fake_real):
     assert np.std(rows["cwru-97-DE"]["accel"]) == pytest.approx(0.07 * 9.80665, rel=0.05)
 
 
+def test_fan_end_fault_gives_the_healthy_drive_end_sensor(tmp_path):
+    """A fan-end fault (CWRU 294, outer race on the 6203): the indexed row is its FE sensor, and the
+    drive-end sensor above a healthy 6205 comes back as a healthy row with the fault elsewhere."""
+    from faultgen.realdata.folder import fault_elsewhere_rows
+
+    rel = "cwru/12k_fan_end/outer_race_at6/294.mat"
+    (tmp_path / rel).parent.mkdir(parents=True)
+    x = _impulses(12000.0, 1.0, 1796.0, 1.0, 5)
+    _write_cwru(tmp_path / rel, 294, x, 1796)
+    with open(tmp_path / "index.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=INDEX_HEADER)
+        w.writeheader()
+        w.writerow(_index_row("CWRU", rel, 12000, x.size, 1796.0, "outer_race", 0.007, "fan_end", "X294_FE_time"))
+    main = import_realdata(tmp_path, fault_elsewhere=False)
+    assert [r["recording_id"] for r in main] == ["cwru-294-FE"] and main[0]["fault"] == "outer"
+    rows = {r["recording_id"]: r for r in import_realdata(tmp_path, fault_elsewhere=True)}
+    assert set(rows) == {"cwru-294-FE", "cwru-294-DE"}
+    de, fe = rows["cwru-294-DE"], rows["cwru-294-FE"]
+    assert (de["fault"], de["label"], de["fault_elsewhere"], de["channel"]) == ("healthy", 0, "fan-end outer", "DE")
+    assert de["bearing"] == "6205-2RS" and fe["bearing"] == "6203-2RS"
+    assert de["bpfo_hz"] == pytest.approx(3.5848 * 1796 / 60, rel=1e-4)
+    assert np.isnan(de["fault_size"]) and de["fault_position"] == "" and fe["fault_elsewhere"] == ""
+    # the DE sensor is the file's X294_DE_time column (x, in g), not the fan-end one (0.5 x)
+    assert np.std(de["accel"]) == pytest.approx(np.std(x) * 9.80665, rel=1e-6)
+    assert fault_elsewhere_rows(tmp_path, [dict(main[0], faulty_bearing="unknown")]) == []
+
+
 def test_index_rate_mismatch_is_refused(fake_real, tmp_path):
     import shutil
 
@@ -206,6 +233,11 @@ def test_evaluate_real_writes_report_and_groups(evaluated, sim_run):
         assert mg["fault_elsewhere=drive-end outer"]["n_per_class"] == {"healthy": 2}
         assert set(mg["sensor=FE"]["recordings"]) == fe
         assert "cwru-105-FE" in r["multiclass"]["per_recording"]  # healthy: scored by every model
+        for rid, pr in r["per_recording"].items():  # binary model: detection word = its fault class
+            assert pr["prediction"] == ("outer" if pr["p_defect"] > 0.5 else "healthy"), (name, rid)
+            assert pr["predicted_class"] in r["classes"]
+            if rid in r["multiclass"]["per_recording"]:
+                assert pr["predicted_class"] == r["multiclass"]["per_recording"][rid]["predicted"], (name, rid)
         # inner race (CWRU and MFPT): reported, not scored in the healthy-vs-outer task
         assert set(r["other"]) == {"mfpt-InnerRaceFault_vload_1", "cwru-105-DE"}
         audit = {a["recording_id"]: a for a in r["rate_audit"]}

@@ -245,6 +245,9 @@ def test_multiclass_real_evaluation_end_to_end(runs4, fake_real4, tmp_path):
             set(mc["groups"]["fault_kind=inner"]["recordings"]) == {"cwru-97-DE", "cwru-105-DE"}
         assert mc["window"]["n"] > 4 and np.sum(mc["window"]["confusion_matrix"]) == mc["window"]["n"]
         assert (out / CONFUSION_PNG.format(model=name)).stat().st_size > 1000
+        for rid, pr in m["models"][name]["per_recording"].items():  # detection word of a 4-class model
+            assert pr["prediction"] == ("fault" if pr["p_defect"] > 0.5 else "healthy"), (name, rid)
+            assert pr["predicted_class"] == mc["per_recording"][rid]["predicted"], (name, rid)
     # the classical diagnoser (thresholds fitted on the fabricated train split) reads the impact timing
     for name in ("envelope", "logreg"):
         assert m["models"][name]["multiclass"]["groups"]["overall"]["balanced_accuracy"]["value"] >= 0.75, name

@@ -17,7 +17,8 @@
   sensor* (97 DE).  With ``fault_elsewhere=True``, :func:`import_realdata` also returns the
   fan-end accelerometer of every CWRU drive-end record (:func:`fault_elsewhere_rows`): a healthy
   6203 bearing on a machine whose fault, if any, is in the other bearing — scored as healthy in
-  the per-recording tables (:mod:`models.sim2real.scoring`, group ``fault_elsewhere``).
+  the per-recording tables (:mod:`models.sim2real.scoring`, group ``fault_elsewhere``); for a
+  fan-end fault it is the drive-end accelerometer (a healthy 6205).
 
 Nothing here depends on the models.
 """
@@ -44,7 +45,7 @@ GROUP_TITLES = {
     "197-200": "CWRU 197–200 (outer, 0.014 in) vs healthy",
     "all_cwru_outer": "all CWRU outer vs healthy",
     "all_labelled": "every labelled real recording (all sources)",
-    "fault_elsewhere": "CWRU fan-end sensor, healthy 6203 (drive-end fault elsewhere)",
+    "fault_elsewhere": "CWRU healthy bearing under the other sensor (the fault elsewhere)",
 }
 IN = 0.0254
 
@@ -124,27 +125,33 @@ def _from_scan(root: Path) -> list[dict]:
     return rows
 
 
+#: faulty bearing of a CWRU record -> (the other accelerometer, its end in ``fault_elsewhere``)
+_OTHER_SENSOR = {"drive_end": ("FE", "drive-end"), "none": ("FE", "drive-end"), "fan_end": ("DE", "fan-end")}
+
+
 def fault_elsewhere_rows(root: Path, rows) -> list[dict]:
-    """The fan-end (FE) accelerometer of every CWRU recording of ``rows`` whose faulty bearing is the
-    drive end or none, as a **healthy** row: CWRU seeded one bearing at a time, so the fan-end 6203
-    under that sensor is healthy, while the drive-end fault (if any) reaches it through the frame.
-    ``recording_id`` ``cwru-<n>-FE``, bearing 6203-2RS kinematics, ``fault`` healthy, no fault size
-    or position, and ``fault_elsewhere`` = the other bearing's condition (``'drive-end outer'``…,
-    ``'none'`` for the healthy 97)."""
+    """The *other* accelerometer of every CWRU recording of ``rows`` as a **healthy** row: CWRU
+    seeded one bearing at a time, so the bearing under the other sensor is healthy while the fault
+    (if any) reaches it through the frame.  Drive-end records (and the healthy ones) give their
+    fan-end sensor (a 6203-2RS, ``recording_id`` ``cwru-<n>-FE``); fan-end records their drive-end
+    sensor (a 6205-2RS, ``cwru-<n>-DE``).  ``fault`` healthy, no fault size or position, and
+    ``fault_elsewhere`` = the other bearing's condition (``'drive-end outer'``, ``'fan-end ball'``…,
+    ``'none'`` for a healthy record)."""
     out = []
     for r in rows:
-        if r.get("dataset") != "cwru" or r.get("channel") != "DE" or \
-                r.get("faulty_bearing") not in ("drive_end", "none"):
+        other = _OTHER_SENSOR.get(r.get("faulty_bearing"))
+        if r.get("dataset") != "cwru" or other is None or r.get("channel") == other[0]:
             continue
+        channel, end = other
         path = root / r["path"]
-        if "FE" not in cwru_file_info(path)["channels"]:
+        if channel not in cwru_file_info(path)["channels"]:
             continue
-        fe = import_cwru(path, channel="FE", fault="healthy")
-        fe["faulty_bearing"] = r["faulty_bearing"]
-        fe["fault_size"] = float("nan")
-        fe["fault_position"] = ""
-        fe["fault_elsewhere"] = "none" if r["faulty_bearing"] == "none" else f"drive-end {r['fault']}"
-        out.append(_finish_row(fe, "cwru", path, root))
+        h = import_cwru(path, channel=channel, fault="healthy", fs=r["fs"])
+        h["faulty_bearing"] = r["faulty_bearing"]
+        h["fault_size"] = float("nan")
+        h["fault_position"] = ""
+        h["fault_elsewhere"] = "none" if r["faulty_bearing"] == "none" else f"{end} {r['fault']}"
+        out.append(_finish_row(h, "cwru", path, root))
     return out
 
 
@@ -162,7 +169,7 @@ def import_realdata(realdata_dir, fault_elsewhere: bool = False) -> list[dict]:
     ``label`` 0 healthy / 1 outer / -1 other, ``file_number``, ``fault_size`` [m] …) plus
     ``dataset`` ('cwru' / 'mfpt'), ``path`` (relative to the folder), ``fault_size_in`` and
     ``fault_elsewhere`` ('' for the indexed rows).  ``fault_elsewhere=True`` appends
-    :func:`fault_elsewhere_rows` (healthy fan-end bearings, the drive-end fault elsewhere).
+    :func:`fault_elsewhere_rows` (the healthy bearing under the other sensor, the fault elsewhere).
     """
     root = Path(realdata_dir)
     if not root.is_dir():

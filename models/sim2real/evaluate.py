@@ -130,9 +130,15 @@ def _evaluate_one(name, model, rows, groups, cache) -> tuple[dict, dict]:
     res["other"] = {r.recording_id: {"p_defect": float(r.p_defect), "frac_windows_outer": float(r.frac_windows_outer),
                                      "n_windows": int(r.n_windows)}
                     for r in rec.itertuples() if r.recording_id in others}
+    # detection (p_defect > THRESHOLD) in words: the fault class of a binary model, "fault" otherwise;
+    # the kind of fault is "predicted_class", the class of the largest mean window probability
+    faults = [c for c in model.classes if c != HEALTHY]
+    detected = faults[0] if len(faults) == 1 else "fault"
+    mean_p = pd.DataFrame(P, columns=list(model.classes)).groupby(w.recording_id.astype(str), sort=False).mean()
     res["per_recording"] = {r.recording_id: {"p_defect": float(r.p_defect), "n_windows": int(r.n_windows),
                                              "frac_windows_outer": float(r.frac_windows_outer),
-                                             "prediction": "outer" if r.p_defect > THRESHOLD else "healthy"}
+                                             "prediction": detected if r.p_defect > THRESHOLD else HEALTHY,
+                                             "predicted_class": str(mean_p.loc[r.recording_id].idxmax())}
                             for r in rec.itertuples()}
     res["multiclass"], res["not_scored"] = _class_scores(model.classes, w, P, rows)
     windows_out = {"recording_id": w.recording_id.astype(str), "label": w.label, "p": p}
@@ -206,7 +212,8 @@ def evaluate_real(run_dir, realdata_dir, out_dir=None, models=None, dataset_dir=
     to each model whatever channel it was trained on; rates: see the module doc (``common_fs``:
     ``'min'`` per source, a rate, or None).  ``dataset_dir``: optional training dataset whose test
     split gives a synthetic healthy and outer recording for the envelope-spectrum plot.
-    ``fault_elsewhere``: also score the fan-end sensor of the CWRU drive-end records as healthy
+    ``fault_elsewhere``: also score the other sensor of every CWRU record (fan end of the drive-end
+    and healthy records, drive end of the fan-end ones) as healthy
     (:func:`faultgen.realdata.folder.fault_elsewhere_rows`).
 
     Writes ``out_dir`` (default ``run_dir/real_eval``) ``/real_metrics.json``, ``/real_report.md``
