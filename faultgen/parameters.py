@@ -265,6 +265,11 @@ PARAMETERS: dict[str, Parameter] = {p.name: p for p in [
       "share of the ball's spin revolutions in which its spot runs beside the rolling track and meets "
       "neither race (the spin axis wanders; independent per revolution; 0 = on the track every "
       "revolution)", low=0.0, high=1.0, high_open=True),
+    # -- axial preload of both bearings (faultgen.physics.bearing.Bearing.axial_preload) -------------
+    P("axial_preload", "bearing", "float", 0.0,
+      "axial preload on both bearings (a wave spring, as in most electric motors): every ball stays "
+      "loaded all round the race, as an equivalent radial interference (0 = none: clearance and a "
+      "load zone)", unit="N", low=0.0, high=1e5),
 ]}
 del P
 

@@ -126,3 +126,36 @@ def test_ehl_film_thickness_scaling_and_magnitude():
     assert b.film_thickness(1800, 200.0, viscosity=0.1) / h == pytest.approx(2 ** 0.68, rel=1e-12)
     # the outer contact (conformal, larger R_x) carries a thicker film
     assert b.film_thickness(1800, 200.0, race="outer") > h
+
+
+def test_axial_preload_against_the_shifted_groove_centres():
+    """Pure axial load, solved a second way: shift the inner ring axially by s, so the distance
+    between the groove curvature centres becomes sqrt((A cos a0)^2 + (A sin a0 + s)^2); the approach
+    is that minus A, the contact angle atan2(A sin a0 + s, A cos a0); bisect s until Z K delta^1.5
+    sin(alpha) = F_a.  The method (Harris' contact-angle equation) must give the same state."""
+    for name in ("6205-2RS", "6203-2RS", "paper"):
+        b = get_bearing(name)
+        A = (b.inner_groove_curvature + b.outer_groove_curvature - 1.0) * b.ball_diameter
+        a0 = math.acos(1.0 - b.clearance / A)
+        K, Z = b.load_deflection_constant, b.n_balls
+
+        def state(s):
+            dist = math.hypot(A * math.cos(a0), A * math.sin(a0) + s)
+            return dist - A, math.atan2(A * math.sin(a0) + s, A * math.cos(a0))
+
+        for fa in (10.0, 150.0, 2000.0):
+            s = brentq(lambda s: Z * K * max(state(s)[0], 0.0) ** 1.5 * math.sin(state(s)[1]) - fa,
+                       0.0, A, xtol=1e-16, rtol=1e-14)
+            delta, alpha = state(s)
+            r = b.axial_preload(fa)
+            assert r["contact_angle"] == pytest.approx(alpha, rel=1e-9), (name, fa)
+            assert r["approach"] == pytest.approx(delta, rel=1e-8), (name, fa)
+            assert r["ball_load"] == pytest.approx(K * delta ** 1.5, rel=1e-8), (name, fa)
+            # equivalent radial interference: the radial contact law gives the radial share of Q
+            assert K * r["radial_interference"] ** 1.5 == pytest.approx(r["ball_load"] * math.cos(alpha), rel=1e-10)
+    # more preload: larger contact angle and approach; the 6205 under a motor's wave spring (~150 N)
+    loads = [get_bearing("6205-2RS").axial_preload(f) for f in (20.0, 150.0, 1000.0)]
+    assert loads[0]["contact_angle"] < loads[1]["contact_angle"] < loads[2]["contact_angle"]
+    assert math.radians(10) < loads[1]["contact_angle"] < math.radians(20)
+    with pytest.raises(ParameterError, match="axial_load"):
+        get_bearing("6205-2RS").axial_preload(0.0)

@@ -129,3 +129,29 @@ def test_ball_spot_off_track_in_the_revolutions_the_hash_names():
     de0 = ball_defect_record(b, 0, 0.0, 1.0e-3, 0.2e-3, "rectangular", spin)  # off_track 0: every revolution
     s0 = single_bearing_system(b, defects=[de0])
     assert all(core.bearing_force(0, t, t, 1.0, y, s0)[0] != f_healthy for t in t_mid[:50])
+
+
+def test_preloaded_bearing_radial_stiffness_closed_form():
+    """Axial preload as a radial interference delta_0 (C_r = -delta_0): at the centred position every
+    ball carries k_b delta_0^1.5 and the forces cancel; a small radial shift e of the inner ring gives
+    the restoring force (3/2) k_b delta_0^0.5 e sum(cos^2 psi_j) = (3/4) Z k_b delta_0^0.5 e (every
+    ball stays loaded, Z >= 3), whatever the direction, unlike the clearance bearing (no force)."""
+    from faultgen import core
+    from faultgen.physics.simulate import single_bearing_system
+
+    b = get_bearing("6205-2RS")
+    d0 = b.axial_preload(150.0)["radial_interference"]
+    sysm = single_bearing_system(b)
+    sysm.bearings[0]["cr"] = -d0
+    fx, fy = core.bearing_force(0, 0.0, 0.0, 1.0, np.zeros(4), sysm)
+    q = b.load_deflection_constant * d0 ** 1.5
+    assert abs(fx) < 1e-9 * q and abs(fy) < 1e-9 * q
+    k_closed = 0.75 * b.n_balls * b.load_deflection_constant * d0 ** 0.5
+    for ang in (0.0, 0.3, 1.0):
+        e = 1e-4 * d0
+        y = np.array([e * math.cos(ang), e * math.sin(ang), 0.0, 0.0])
+        fx, fy = core.bearing_force(0, 0.0, 0.0, 1.0, y, sysm)
+        assert -(fx * math.cos(ang) + fy * math.sin(ang)) / e == pytest.approx(k_closed, rel=1e-3)
+        assert abs(-fx * math.sin(ang) + fy * math.cos(ang)) < 1e-3 * k_closed * e  # no sideways force
+    fx, fy = core.bearing_force(0, 0.0, 0.0, 1.0, np.array([1e-4 * d0, 0.0, 0.0, 0.0]), single_bearing_system(b))
+    assert fx == 0.0 and fy == 0.0  # the same shift inside the clearance: no contact

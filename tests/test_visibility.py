@@ -90,6 +90,34 @@ def test_rotating_load_reaches_spalls_outside_the_static_zone():
     assert vis(defect_angle=math.radians(90), rotating_load_ratio=0.5) == 0.0  # never reached upwards
 
 
+def test_axial_preload_loads_spalls_all_round_the_race():
+    """An axial preload (wave spring) keeps every ball loaded: spalls at 3:00 and 12:00, which the
+    gravity load alone never reaches, become visible; the bottom spall stays visible; zero preload
+    is the clearance bearing (its record keeps the catalog clearance)."""
+    from faultgen.physics.scenario import Scenario
+    from faultgen.physics.simulate import build_system, static_visibility
+
+    def sysa(**kw):
+        return build_system(Scenario(duration=0.05, settle_time=0.0, fault="outer", radial_load=50.0,
+                                     disk_eccentricity=0.0, **kw))
+
+    for ang in (0.0, 90.0):
+        assert static_visibility(sysa(defect_angle=math.radians(ang))) == 0.0
+        v = [static_visibility(sysa(defect_angle=math.radians(ang), axial_preload=f)) for f in (50.0, 150.0, 400.0)]
+        assert all(0.0 < x <= 1.0 for x in v), (ang, v)
+        assert v == sorted(v), (ang, v)  # more preload: the top ball keeps more of its load
+    assert static_visibility(sysa(axial_preload=150.0)) > 0.9
+    s0, s1 = sysa(), sysa(axial_preload=150.0)
+    assert s0.bearings["cr"][1] == pytest.approx(get_bearing_clearance()) and s1.bearings["cr"][1] < 0
+    assert s1.bearings["cr"][0] == s1.bearings["cr"][1]  # both bearings carry the spring's force
+
+
+def get_bearing_clearance():
+    from faultgen.physics.scenario import Scenario
+
+    return Scenario().test_bearing().clearance
+
+
 def test_rotating_load_response_linearization_and_dynamics():
     """The rotating load at the test bearing: (1) its quasi-static response ``sysa.u_rot`` (linearized
     about the equilibrium) equals the nonlinear equilibrium with the force frozen at shaft angle 0 and

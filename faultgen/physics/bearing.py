@@ -180,6 +180,43 @@ class Bearing:
         n = 1.5
         return (1.0 / ((1 / self.k_inner) ** (1 / n) + (1 / self.k_outer) ** (1 / n))) ** n
 
+    # -- axial preload ------------------------------------------------------------------------------
+    def axial_preload(self, axial_load: float) -> dict:
+        """Ball loads of a pure axial load ``axial_load`` F_a [N] (a wave spring's preload; Harris &
+        Kotzalas, *Rolling Bearing Analysis*, ch. 7): the rings shift axially until every ball
+        carries Q = F_a / (Z sin alpha) along a contact line at the loaded contact angle alpha, the
+        root of F_a = Z K (A (cos alpha_0 / cos alpha - 1))^1.5 sin alpha, with A = (f_i + f_o - 1) D
+        the distance between the groove curvature centres, cos alpha_0 = 1 - C_r / A (the contact
+        angle at which the radial clearance C_r is taken up) and K = :attr:`load_deflection_constant`.
+
+        Returns ``{"contact_angle": alpha [rad], "ball_load": Q [N], "approach": A (cos alpha_0 /
+        cos alpha - 1) [m] (normal approach of each ball), "radial_interference": delta_0 [m]}``:
+        delta_0 = (Q cos alpha / K)^(2/3) is the radial interference at which the radial-plane
+        contact law of eq. 4 gives every ball the radial part Q cos alpha of its preload (the
+        clearance C_r is then -delta_0: :func:`faultgen.physics.simulate.bearing_record`).
+        """
+        from scipy.optimize import brentq
+
+        check_range("axial_load", axial_load, 0.0, 1e7, lo_open=True)
+        A = (self.inner_groove_curvature + self.outer_groove_curvature - 1.0) * self.ball_diameter
+        cos0 = 1.0 - self.clearance / A
+        if not cos0 > 0:
+            raise ParameterError("bearing.clearance", self.clearance,
+                                 f"must be < the groove-centre distance (f_i + f_o - 1) D = {A:.3g} m")
+        a0 = math.acos(min(cos0, 1.0))
+        K, Z = self.load_deflection_constant, self.n_balls
+
+        def excess(alpha):
+            return Z * K * max(A * (cos0 / math.cos(alpha) - 1.0), 0.0) ** 1.5 * math.sin(alpha) - axial_load
+
+        hi = math.radians(80.0)
+        if excess(hi) < 0:
+            raise ParameterError("axial_load", axial_load, "exceeds what the bearing carries below an 80 deg contact angle")
+        alpha = brentq(excess, a0, hi, xtol=1e-15, rtol=1e-13, maxiter=200)
+        q = axial_load / (Z * math.sin(alpha))
+        return {"contact_angle": alpha, "ball_load": q, "approach": A * (cos0 / math.cos(alpha) - 1.0),
+                "radial_interference": (q * math.cos(alpha) / K) ** (2.0 / 3.0)}
+
     # -- lubrication (EHL) ------------------------------------------------------------------------
     def film_thickness(self, rpm: float, ball_load: float, race: str = "inner",
                        viscosity: float = 0.05, pressure_viscosity: float = 2.0e-8) -> float:

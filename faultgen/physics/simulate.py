@@ -66,11 +66,15 @@ class SystemArrays:
                                 self.bearings, self.boff, self.defects)
 
 
-def bearing_record(b: Bearing, omega_shaft, theta0, lam):
-    """The core's record (:data:`faultgen.core.BEARING_DTYPE`) for a bearing, DOFs unset, no defects."""
+def bearing_record(b: Bearing, omega_shaft, theta0, lam, axial_preload: float = 0.0):
+    """The core's record (:data:`faultgen.core.BEARING_DTYPE`) for a bearing, DOFs unset, no defects.
+
+    ``axial_preload`` F_a [N] > 0: the clearance is taken up by the rings' axial shift and the
+    record's C_r is minus the equivalent radial interference of :meth:`Bearing.axial_preload`, so
+    every ball is loaded at rest (kinematics stay at the catalog contact angle)."""
     rec = np.zeros((), dtype=core.BEARING_DTYPE)
     rec["kb"] = b.load_deflection_constant
-    rec["cr"] = b.clearance
+    rec["cr"] = -b.axial_preload(axial_preload)["radial_interference"] if axial_preload > 0 else b.clearance
     rec["omega_c"] = b.cage_speed(omega_shaft)
     rec["theta0"] = theta0
     rec["lam"] = lam
@@ -247,7 +251,7 @@ def build_system(sc: Scenario) -> SystemArrays:
     defects = []
     rng = np.random.default_rng(np.random.SeedSequence([sc.seed, 0xBA11]))
     for i, (b, st, de) in enumerate(bearings):
-        brec[i] = bearing_record(b, omega, sc.cage_angle0, sc.contact_damping)
+        brec[i] = bearing_record(b, omega, sc.cage_angle0, sc.contact_damping, sc.axial_preload)
         brec[i]["omega_c"] *= 1.0 - sc.slip  # cage slip: the balls lag the rolling kinematics
         if i == 1 and "cage" in sc.fault_kinds:  # cage fault of the test bearing
             brec[i]["cage_mod"] = sc.cage_irregularity
@@ -328,7 +332,7 @@ def static_equilibrium(sysa: SystemArrays) -> np.ndarray:
         for d in (br["ix"], br["iy"]):
             kg[d, d] = 1.5 * w / delta
     u_guess = np.linalg.solve(sysa.K + kg, f)
-    cr = sysa.bearings["cr"].max()
+    cr = max(float(sysa.bearings["cr"].max()), 0.0)  # a preloaded bearing (C_r < 0) has no play to take up
     trans_y = np.zeros(n, dtype=bool)
     trans_y[sysa.y_offset: sysa.y_offset + sysa.n_stations] = True
     u_guess[trans_y] -= cr
