@@ -163,6 +163,9 @@ CASES = {
     # and beside it in the other's (test_ball_off_track_drops_one_contact)
     "ball-off-track": dict(fault="ball", defect_ball=6, ball_defect_phase=2.0 + math.pi, ball_defect_width=W,
                            ball_off_track=0.5, seed=OFF_TRACK_SEED),
+    # axial preload: every ball loaded all round (negative C_r), a 12:00 spall outside any load zone
+    # that the gravity load alone would never reach; both bearings preloaded
+    "outer-top-preloaded": dict(fault="outer", defect_width=W, defect_angle=math.radians(90.0), axial_preload=150.0),
 }
 
 
