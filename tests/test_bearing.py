@@ -157,5 +157,5 @@ def test_axial_preload_against_the_shifted_groove_centres():
     loads = [get_bearing("6205-2RS").axial_preload(f) for f in (20.0, 150.0, 1000.0)]
     assert loads[0]["contact_angle"] < loads[1]["contact_angle"] < loads[2]["contact_angle"]
     assert math.radians(10) < loads[1]["contact_angle"] < math.radians(20)
-    with pytest.raises(ParameterError, match="axial_load"):
+    with pytest.raises(ParameterError, match="axial_preload"):
         get_bearing("6205-2RS").axial_preload(0.0)

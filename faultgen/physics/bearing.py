@@ -197,7 +197,7 @@ class Bearing:
         """
         from scipy.optimize import brentq
 
-        check_range("axial_load", axial_load, 0.0, 1e7, lo_open=True)
+        check_range("axial_preload", axial_load, 0.0, 1e7, lo_open=True)
         A = (self.inner_groove_curvature + self.outer_groove_curvature - 1.0) * self.ball_diameter
         cos0 = 1.0 - self.clearance / A
         if not cos0 > 0:
@@ -211,7 +211,7 @@ class Bearing:
 
         hi = math.radians(80.0)
         if excess(hi) < 0:
-            raise ParameterError("axial_load", axial_load, "exceeds what the bearing carries below an 80 deg contact angle")
+            raise ParameterError("axial_preload", axial_load, "exceeds what the bearing carries below an 80 deg contact angle")
         alpha = brentq(excess, a0, hi, xtol=1e-15, rtol=1e-13, maxiter=200)
         q = axial_load / (Z * math.sin(alpha))
         return {"contact_angle": alpha, "ball_load": q, "approach": A * (cos0 / math.cos(alpha) - 1.0),
