@@ -147,3 +147,38 @@ def test_rotating_load_response_linearization_and_dynamics():
         quasi = sysa.u_rot[k][int(sysa.out_dofs[sysa.out_names.index(c)])]
         assert abs(np.degrees(np.angle(amp)) - phase) < 10.0, (c, amp)
         assert abs(abs(amp) - abs(quasi)) < 0.3 * abs(quasi), (c, amp, quasi)
+
+
+def test_recordings_start_on_the_rotating_force_orbit():
+    """simulate() starts from the static equilibrium plus the steady harmonic response to the
+    rotating forces (start_state): the first shaft turn already matches a turn 0.2 s later (the
+    linearized orbit; the contacts are nonlinear), where a start from the static equilibrium steps
+    the force on; and a draw whose 1.4 kN rotating load stepped onto a light station diverged within
+    1 ms now integrates."""
+    from faultgen.errors import SimulationError
+    from faultgen.physics.scenario import Scenario
+    from faultgen.physics.simulate import build_system, integrate, start_state
+
+    sc = Scenario(fault="healthy", radial_load=200.0, rotating_load_ratio=0.8, housing_mass=1.0,
+                  housing_frequency=600.0, rpm=1800.0, settle_time=0.0, duration=0.3)
+    s = build_system(sc)
+    fs = 40000.0
+    turn = 2 * math.pi / s.omega
+    i0, m = int(round(int(0.2 / turn) * turn * fs)), int(turn * fs)
+    err = {}
+    for name, y0 in (("orbit", start_state(s)), ("static", None)):
+        d = integrate(s, sc, t_start=0.0, t_stop=0.3, fs_int=fs, y0=y0).disp
+        err[name] = np.max(np.abs(d[:, :m] - d[:, i0:i0 + m]), axis=1) / np.ptp(d[:, i0:i0 + m], axis=1)
+    assert np.all(err["orbit"] < 0.08), err
+    assert err["static"][0] > 5 * err["orbit"][0], err
+    assert np.allclose(start_state(build_system(Scenario(disk_eccentricity=0.0)))[s.n:], 0.0)  # no rotating force
+    hard = Scenario(fault="outer", bearing="paper", rpm=2707.5, radial_load=1680.7, clearance=1.96e-6,
+                    defect_width=2.666e-3, defect_depth=0.647e-3, defect_angle=math.radians(325.7),
+                    housing_mass=0.78, housing_frequency=547.1, sensor_frequency=13173.0, rotating_load_ratio=0.848,
+                    disk_eccentricity=3.58e-6, damping_ratio=0.0373, contact_damping=7.6, slip=0.0148,
+                    settle_time=0.0, duration=0.01, fs=12000.0)
+    h = build_system(hard)
+    with pytest.raises(SimulationError, match="diverged"):
+        integrate(h, hard, t_start=0.0, t_stop=0.01, fs_int=48000.0)
+    d = integrate(h, hard, t_start=0.0, t_stop=0.01, fs_int=48000.0, y0=start_state(h)).disp
+    assert np.all(np.isfinite(d)) and np.max(np.abs(d)) < 1e-3

@@ -57,6 +57,7 @@ class SystemArrays:
     K: np.ndarray = field(repr=False, default=None)
     C: np.ndarray = field(repr=False, default=None)
     u_rot: np.ndarray = field(repr=False, default=None)  # [2, n] quasi-static rotating-force response
+    u_harm: np.ndarray = field(repr=False, default=None)  # [n] complex steady harmonic response (start_state)
 
     def system(self, imbalance=True) -> core.System:
         """The :class:`faultgen.core.System` of this scenario (``imbalance=False`` zeroes the imbalance)."""
@@ -307,7 +308,21 @@ def build_system(sc: Scenario) -> SystemArrays:
     # 90 deg, linearized about u0: u(phi) = u0 + cos(phi) u_cos + sin(phi) u_sin (static_visibility)
     if fc.any() or fs_.any():
         sysa.u_rot = np.linalg.lstsq(K_lin, np.column_stack([fc, fs_]), rcond=None)[0].T
+        # steady harmonic response of the same linearized system, damping and gyroscopics included:
+        # (K_lin - Omega^2 M + i Omega (C + Omega G)) U = fc - i fs, u(t) = u0 + Re(U exp(i Omega t))
+        dyn = K_lin - omega ** 2 * M + 1j * omega * (C + omega * G_)
+        sysa.u_harm = np.linalg.solve(dyn, fc - 1j * fs_)
     return sysa
+
+
+def start_state(sysa: SystemArrays) -> np.ndarray:
+    """Initial state ``[u, du/dt]`` of a recording: the static equilibrium plus the steady harmonic
+    response to the rotating forces at t = 0 (``u0 + Re U``, ``-Omega Im U``; :attr:`SystemArrays.u_harm`),
+    so that the imbalance and a rotating load start on their orbit instead of as a force step at t = 0
+    (a load as large as the static one, stepped onto a light station, is a violent transient)."""
+    if sysa.u_harm is None:
+        return np.concatenate([sysa.u0, np.zeros(sysa.n)])
+    return np.concatenate([sysa.u0 + sysa.u_harm.real, -sysa.omega * sysa.u_harm.imag])
 
 
 def _accel(sysa: SystemArrays, u, t=0.0, with_imbalance=False, system=None):
@@ -648,7 +663,7 @@ def simulate(sc: Scenario, recording_id: str | None = None, channels=None):
     if channels is not None:  # sample only the DOFs a kept channel needs
         outputs = [nm for nm in sysa.out_names
                    if (nm == "yh" and "accel" in channels) or (nm != "yh" and {nm, "a" + nm} & set(channels))]
-    raw = integrate(sysa, sc, fs_int=fs_int, outputs=outputs)
+    raw = integrate(sysa, sc, fs_int=fs_int, outputs=outputs, y0=start_state(sysa))
     chans = {}
     rng = np.random.default_rng(np.random.SeedSequence([sc.seed, 0x5EED]))
     n_dec = -(-raw.disp.shape[1] // q)  # samples after decimation (resample_poly: ceil(n / q))
