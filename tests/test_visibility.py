@@ -108,14 +108,9 @@ def test_axial_preload_loads_spalls_all_round_the_race():
         assert v == sorted(v), (ang, v)  # more preload: the top ball keeps more of its load
     assert static_visibility(sysa(axial_preload=150.0)) > 0.9
     s0, s1 = sysa(), sysa(axial_preload=150.0)
-    assert s0.bearings["cr"][1] == pytest.approx(get_bearing_clearance()) and s1.bearings["cr"][1] < 0
+    assert s0.bearings["cr"][1] == pytest.approx(Scenario().test_bearing().clearance) and s1.bearings["cr"][1] < 0
     assert s1.bearings["cr"][0] == s1.bearings["cr"][1]  # both bearings carry the spring's force
 
-
-def get_bearing_clearance():
-    from faultgen.physics.scenario import Scenario
-
-    return Scenario().test_bearing().clearance
 
 
 def test_rotating_load_response_linearization_and_dynamics():

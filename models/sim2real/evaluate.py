@@ -134,18 +134,24 @@ def _evaluate_one(name, model, rows, groups, cache) -> tuple[dict, dict]:
     # the kind of fault is "predicted_class", the class of the largest mean window probability
     faults = [c for c in model.classes if c != HEALTHY]
     detected = faults[0] if len(faults) == 1 else "fault"
-    mean_p = pd.DataFrame(P, columns=list(model.classes)).groupby(w.recording_id.astype(str), sort=False).mean()
+    mean_p = _mean_probabilities(w, P)
     res["per_recording"] = {r.recording_id: {"p_defect": float(r.p_defect), "n_windows": int(r.n_windows),
                                              "frac_windows_outer": float(r.frac_windows_outer),
                                              "prediction": detected if r.p_defect > THRESHOLD else HEALTHY,
-                                             "predicted_class": str(mean_p.loc[r.recording_id].idxmax())}
+                                             "predicted_class": model.classes[int(np.argmax(mean_p[r.recording_id]))]}
                             for r in rec.itertuples()}
-    res["multiclass"], res["not_scored"] = _class_scores(model.classes, w, P, rows)
+    res["multiclass"], res["not_scored"] = _class_scores(model.classes, w, P, rows, mean_p)
     windows_out = {"recording_id": w.recording_id.astype(str), "label": w.label, "p": p}
     return res, windows_out
 
 
-def _class_scores(classes, w, P, rows) -> tuple[dict, list[str]]:
+def _mean_probabilities(w, P) -> dict:
+    """Recording id -> its mean window probabilities (the per-recording decision of every score)."""
+    rid_w = w.recording_id.astype(str)
+    return {rid: P[rid_w == rid].mean(axis=0) for rid in dict.fromkeys(rid_w.tolist())}
+
+
+def _class_scores(classes, w, P, rows, mean_p) -> tuple[dict, list[str]]:
     """Scores in the model's own classes (:mod:`models.sim2real.scoring`): a recording is scored iff
     its ``fault`` is one of ``classes``; per recording the class of the largest mean window
     probability; per-group balanced accuracy / macro-F1 with stratified bootstrap intervals over
@@ -159,7 +165,7 @@ def _class_scores(classes, w, P, rows) -> tuple[dict, list[str]]:
     not_scored = [r["recording_id"] for r in rows if recording_class(r.get("fault"), classes) < 0]
     probs, y, yhat = {}, [], []
     for rid in scored:
-        pm = P[rid_w == rid].mean(axis=0)
+        pm = mean_p[rid]
         probs[rid] = pm
         y.append(recording_class(meta[rid].get("fault"), classes))
         yhat.append(int(np.argmax(pm)))
