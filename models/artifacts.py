@@ -290,8 +290,19 @@ class DiagnoserModel(TrainedModel):
 # -- CNN -------------------------------------------------------------------------------------------
 #: Inputs of the CNN: ``raw`` — the window's samples; ``orders`` — its squared envelope spectrum on
 #: a shaft-order axis (:func:`faultgen.analysis.features.order_envelope_spectrum`, kurtogram band),
-#: which needs each window's rpm and no longer depends on speed, rate, gain or resonance.
-CNN_INPUTS = ("raw", "orders")
+#: which needs each window's rpm and no longer depends on speed, rate, gain or resonance;
+#: ``families`` — the same spectrum read in multiples of BPFO, BPFI and 2 x BSF, one
+#: channel each (:func:`faultgen.analysis.features.family_envelope_spectrum`), which needs the
+#: bearing's characteristic orders as well and no longer depends on the bearing either.
+CNN_INPUTS = ("raw", "orders", "families")
+
+
+def cnn_input_shape(cnn_input: str, window: int) -> tuple[int, int]:
+    """(channels, samples per channel) of the CNN's input ``cnn_input`` for ``window``-sample windows."""
+    from faultgen.analysis.features import FAMILY_BINS, FAMILY_CHANNELS, ORDER_BINS
+
+    return {"raw": (1, int(window)), "orders": (1, ORDER_BINS),
+            "families": (len(FAMILY_CHANNELS), FAMILY_BINS)}[cnn_input]
 
 
 class CNNModel(TrainedModel):
@@ -302,8 +313,6 @@ class CNNModel(TrainedModel):
 
     def __init__(self, name, spec, classes=DEFAULT_CLASSES, mode: str = MULTICLASS, cnn_input: str = "raw",
                  **params):
-        from faultgen.analysis.features import ORDER_BINS
-
         from .cnn import CNNClassifier
 
         super().__init__(name, spec, classes, mode)
@@ -313,24 +322,26 @@ class CNNModel(TrainedModel):
         params = dict(params)
         if self.multilabel:
             params["label_names"] = list(self.kinds)
-        length = spec.window if cnn_input == "raw" else ORDER_BINS
-        if cnn_input == "orders" and params.get("prewhiten"):
-            raise ParameterError("prewhiten", True, "applies to raw windows only (cnn_input 'orders' is "
+        channels, length = cnn_input_shape(cnn_input, spec.window)
+        if cnn_input != "raw" and params.get("prewhiten"):
+            raise ParameterError("prewhiten", True, f"applies to raw windows only (cnn_input {cnn_input!r} is "
                                  "already independent of the transfer path)")
         params.setdefault("window", length)
         if params["window"] != length:
             raise FaultgenError(f"CNN window {params['window']} differs from the input length {length}")
-        self.clf = CNNClassifier(channels=1, **params)
+        self.clf = CNNClassifier(channels=channels, **params)
 
     def inputs(self, windows) -> np.ndarray:
         """The network's input rows for ``windows`` (cached on the Windows object)."""
         if self.cnn_input == "raw":
             return windows.X
-        from faultgen.analysis.features import order_envelope_spectrum
+        from faultgen.analysis.features import family_envelope_spectrum, order_envelope_spectrum
 
-        key = ("order_envelope_spectrum",)
+        key = (self.cnn_input,)
         if key not in windows.cache:
-            windows.cache[key] = order_envelope_spectrum(windows.X, windows.fs, windows.rpm)
+            windows.cache[key] = (order_envelope_spectrum(windows.X, windows.fs, windows.rpm)
+                                  if self.cnn_input == "orders" else
+                                  family_envelope_spectrum(windows.X, windows.fs, windows.rpm, windows.orders))
         return windows.cache[key]
 
     def fit(self, train, val=None, **_):
@@ -361,18 +372,16 @@ class CNNModel(TrainedModel):
     def _load(cls, d: Path, cfg: dict) -> "CNNModel":
         from .cnn import CNNClassifier
 
-        from faultgen.analysis.features import ORDER_BINS
-
         clf = CNNClassifier.load(d)
         spec = WindowSpec.from_dict(cfg["spec"])
         cnn_input = cfg.get("cnn_input", "raw")  # folders written before the option: raw windows
         if cnn_input not in CNN_INPUTS:
             raise FaultgenError(f"{d / CONFIG_FILE}: cnn_input = {cnn_input!r} is unknown: must be one of "
                                 f"{', '.join(CNN_INPUTS)}")
-        length = spec.window if cnn_input == "raw" else ORDER_BINS
-        if clf.window_ != length:
-            raise FaultgenError(f"{d / CONFIG_FILE}: CNN input length {clf.window_} differs from {length} "
-                                f"(cnn_input {cnn_input!r}, spec window {spec.window})")
+        shape = cnn_input_shape(cnn_input, spec.window)
+        if (clf.channels, clf.window_) != shape:
+            raise FaultgenError(f"{d / CONFIG_FILE}: CNN input (channels, length) {(clf.channels, clf.window_)} "
+                                f"differs from {shape} (cnn_input {cnn_input!r}, spec window {spec.window})")
         m = cls.__new__(cls)
         TrainedModel.__init__(m, cfg["name"], spec, cfg["classes"], cfg["mode"])
         outs = [str(c) for c in clf.classes_.tolist()]

@@ -92,9 +92,10 @@ def register(sub):
     s.add_argument("--prewhiten", action="store_true", default=None,
                    help="CNN: whiten each window's spectrum first (invariance to the transfer path; used by make sim2real)")
     s.add_argument("--cnn-input", default=None, choices=CNN_INPUTS,
-                   help="CNN: 'raw' windows (default) or 'orders': each window's squared envelope spectrum on a "
-                        "shaft-order axis (kurtogram band; needs rpm; independent of speed, rate and transfer path; "
-                        "used by make sim2real)")
+                   help="CNN: 'raw' windows (default); 'orders': each window's squared envelope spectrum on a "
+                        "shaft-order axis (kurtogram band; needs rpm; independent of speed, rate and transfer path); "
+                        "'families': the same spectrum in multiples of BPFO, BPFI and 2 BSF, one "
+                        "channel each (needs the bearing's orders too; independent of the bearing)")
     s.add_argument("--envelope-band", default=None, choices=ENVELOPE_BANDS,
                    help="logreg/forest/gboost: envelope features of the whole band ('full', default) or of each "
                         "window's fast-kurtogram band ('kurtogram')")

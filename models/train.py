@@ -125,7 +125,7 @@ def train(data_dir, model="all", out_dir="runs/default", seed: int = 0, epochs: 
 
     ``epochs``/``batch_size``/``lr``/``patience``/``prewhiten`` are CNN settings (defaults
     :data:`CNN_DEFAULTS`; ``prewhiten`` whitens each window's spectrum before the network;
-    ``cnn_input`` ``'raw'`` (default) or ``'orders'``, :data:`models.artifacts.CNN_INPUTS`);
+    ``cnn_input`` ``'raw'`` (default), ``'orders'`` or ``'families'``, :data:`models.artifacts.CNN_INPUTS`);
     ``envelope_band`` (feature models: ``'full'``, the default, or ``'kurtogram'``,
     :func:`models.baselines.envelope_windows`) is where their envelope features are taken.
     ``channel``/``window``/``hop``/``fs`` override :func:`resolve_spec`.  ``min_visibility`` drops

@@ -18,12 +18,13 @@ import numpy as np
 import pandas as pd
 from scipy import signal as _sig
 
+from faultgen.analysis.features import CHARACTERISTIC_ORDERS
 from faultgen.errors import FaultgenError, ParameterError
 
 from .classes import DEFAULT_CLASSES, class_index, check_classes
 
 #: Characteristic frequencies carried per window, as orders of the shaft frequency.
-ORDER_NAMES = ("bpfo", "bpfi", "bsf", "ftf")
+ORDER_NAMES = CHARACTERISTIC_ORDERS
 
 #: Largest denominator of the resampling ratio and the largest relative rate error accepted.
 MAX_DENOMINATOR = 1000

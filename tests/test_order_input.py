@@ -90,3 +90,101 @@ def test_cnn_on_order_spectra_learns_rates_and_round_trips(tmp_path):
         CNNModel("cnn", spec, ("healthy", "outer"), cnn_input="orders", prewhiten=True)
     with pytest.raises(ParameterError, match="cnn_input"):
         CNNModel("cnn", spec, ("healthy", "outer"), cnn_input="mel")
+
+
+# -- the same spectrum in multiples of each fault family's rate (cnn_input "families") -------------
+#: Shaft orders (BPFO, BPFI, BSF, FTF) of two bearings: the CWRU drive end (6205) and fan end (6203).
+ORDERS_6205 = np.array([3.5848, 5.4152, 2.3568, 0.3983])
+ORDERS_6203 = np.array([3.0530, 4.9469, 1.9935, 0.3817])
+
+
+@pytest.mark.parametrize("fs,rpm,orders", [(12000.0, 1797.0, ORDERS_6205), (48000.0, 900.0, ORDERS_6203),
+                                           (25600.0, 3000.0, ORDERS_6205)])
+@pytest.mark.parametrize("family,column,mult", [("outer", 0, 1.0), ("inner", 1, 1.0), ("ball", 2, 2.0)])
+def test_a_fault_family_lands_on_one_of_its_own_channel(fs, rpm, orders, family, column, mult):
+    from faultgen.analysis.features import FAMILY_BINS, FAMILY_CHANNELS, FAMILY_TOP, family_envelope_spectrum
+
+    x = impact_train(fs, rpm, orders[column] * mult)
+    S = family_envelope_spectrum(x, fs, rpm, orders)
+    assert S.shape == (1, len(FAMILY_CHANNELS) * FAMILY_BINS) and S.dtype == np.float32
+    S = S[0].reshape(len(FAMILY_CHANNELS), FAMILY_BINS)
+    u = np.arange(FAMILY_BINS) * FAMILY_TOP / FAMILY_BINS
+    own = S[FAMILY_CHANNELS.index(family)]
+    for h in (1, 2):  # its harmonics stand > 3x above the median level on its own channel
+        assert own[np.argmin(np.abs(u - h))] > 0.5
+    one = np.argmin(np.abs(u - 1.0))
+    for other in ("outer", "inner", "ball"):  # and 5x weaker at every other family's first line
+        if other != family:
+            assert own[one] - S[FAMILY_CHANNELS.index(other)][one] > 0.7
+    # scale-free
+    np.testing.assert_allclose(family_envelope_spectrum(40.0 * x, fs, rpm, orders)[0],
+                               S.ravel(), atol=1e-4)
+
+
+def test_family_spectrum_refuses_bad_input_and_zeroes_unknown_families():
+    from faultgen.analysis.features import FAMILY_BINS, family_envelope_spectrum
+
+    x = np.random.default_rng(3).standard_normal((3, 4096))
+    o = np.tile(ORDERS_6205, (3, 1))
+    o[1, 1] = np.nan  # no BPFI known for window 1
+    S = family_envelope_spectrum(x, 12000.0, 1800.0, o)
+    assert np.all(S[1, FAMILY_BINS:2 * FAMILY_BINS] == 0.0) and np.any(S[0, FAMILY_BINS:2 * FAMILY_BINS] != 0.0)
+    assert abs(float(np.median(S))) < 0.15 and float(S.max()) < 1.0  # noise: no line 10x the median
+    with pytest.raises(ParameterError, match="orders"):
+        family_envelope_spectrum(x, 12000.0, 1800.0, o[:, :3])
+    with pytest.raises(ParameterError, match="rpm"):
+        family_envelope_spectrum(x, 12000.0, -1.0, o)
+
+
+def _toy_bearing(rng):
+    """Shaft orders (BPFO, BPFI, BSF, FTF) of a random deep-groove bearing: 7-12 balls, d/D 0.15-0.3."""
+    z, g = int(rng.integers(7, 13)), float(rng.uniform(0.15, 0.3))
+    return np.array([z / 2 * (1 - g), z / 2 * (1 + g), (1 - g * g) / (2 * g), (1 - g) / 2])
+
+
+def _toy_machines(n, seed, orders=None, fs=12000.0, n_win=4096):
+    """Outer-race faults (impacts at BPFO) and healthy bearings with a fault elsewhere (impacts at
+    2.5-7 shaft orders, > 8 % away from the first three lines of every family of the bearing): the
+    same range of shaft orders in both classes, so only the bearing's own rates tell them apart."""
+    from models.windows import Windows, WindowSpec
+
+    rng = np.random.default_rng(seed)
+    X, y, rpm, O = [], [], [], []
+    for i in range(n):
+        o = _toy_bearing(rng) if orders is None else orders
+        lines = np.array([o[0], o[1], 2 * o[2]])
+        rate = o[0]
+        if i % 2 == 0:
+            while np.any(np.abs(rate / lines[:, None] - np.arange(1, 4)[None, :]) <= 0.08):
+                rate = float(rng.uniform(2.5, 7.0))
+        r = float(rng.uniform(900, 3000))
+        X.append(impact_train(fs, r, rate, seconds=n_win / fs, f_ring=float(rng.uniform(2000, 4500)),
+                              seed=seed + i)[:n_win])
+        y.append(i % 2)
+        rpm.append(r)
+        O.append(o)
+    O = np.array(O)
+    return Windows(np.array(X), np.array([f"m{seed}-{i}" for i in range(n)]), np.array(y), np.array(rpm),
+                   O[:, 0], WindowSpec("accel", fs, n_win, n_win), None, O, ("healthy", "outer"))
+
+
+def test_cnn_on_family_spectra_transfers_to_another_bearing(tmp_path):
+    """Trained on random bearings, tested on one it never saw (6203): with lines at the same shaft
+    orders in both classes, the families input finds the fault at u = 1 of the BPFO channel; the
+    shaft-order input cannot know which order is the bearing's."""
+    from models.artifacts import CNNModel, load_model
+
+    train, val, other = _toy_machines(128, 0), _toy_machines(32, 1000), _toy_machines(48, 2000, ORDERS_6203)
+    acc = {}
+    for cnn_input in ("families", "orders"):
+        m = CNNModel("cnn", train.spec, ("healthy", "outer"), cnn_input=cnn_input, epochs=12, batch_size=16, seed=0)
+        m.fit(train, val)
+        acc[cnn_input] = float(np.mean(np.argmax(m.predict_proba(other), axis=1) == other.label))
+        if cnn_input == "families":
+            assert m.clf.channels == 3
+            m.save(tmp_path / "cnn")
+            back = load_model(tmp_path / "cnn")
+            assert back.cnn_input == "families"
+            np.testing.assert_allclose(back.predict_proba(other), m.predict_proba(other), atol=1e-5)
+    assert acc["families"] >= 0.85, acc
+    assert acc["families"] >= acc["orders"] + 0.15, acc

@@ -205,6 +205,8 @@ def order_harmonics(windows, fs: float, rpm, bpfo_order, n_harmonics: int = 5, b
     return out
 
 
+#: Names of the kinematic frequencies as shaft orders, in the column order every order array uses.
+CHARACTERISTIC_ORDERS = ("bpfo", "bpfi", "bsf", "ftf")
 #: Characteristic line families: name -> (order key, multiple of that order, sideband order key).
 #: Inner race: BPFI, amplitude-modulated once per shaft turn (the spall turns through the load
 #: zone) -> sidebands at +-1x; ball: 2 x BSF (the spot hits both races once per spin), modulated
@@ -232,7 +234,7 @@ def characteristic_features(windows, fs: float, rpm, orders: dict, n_harmonics: 
     if np.any(~(fr > 0)):
         raise ParameterError("rpm", rpm, "must be positive")
     o = {}
-    for k in ("bpfo", "bpfi", "bsf", "ftf"):
+    for k in CHARACTERISTIC_ORDERS:
         if k not in orders:
             raise ParameterError("orders", sorted(orders), "must give bpfo, bpfi, bsf and ftf (shaft orders)")
         o[k] = np.broadcast_to(np.asarray(orders[k], dtype=float), (n,))
@@ -379,4 +381,59 @@ def order_envelope_spectrum(windows, fs: float, rpm, n_bins: int = ORDER_BINS, s
             continue
         v = np.interp(orders, o, spec[0], right=bg)
         out[i] = np.log10(np.maximum(v, 1e-6 * bg) / bg)
+    return out
+
+
+#: Axis of :func:`family_envelope_spectrum`: ``FAMILY_BINS`` bins from 0 to ``FAMILY_TOP`` multiples
+#: of each channel's rate (3 harmonics and the sidebands around them, then the 4th).
+FAMILY_BINS = 512
+FAMILY_TOP = 4.0
+#: Channels of :func:`family_envelope_spectrum`: the impact rate of each fault family of
+#: :data:`LINE_FAMILIES` (BPFO, BPFI, 2 x BSF); no shaft-order channel, which would tell the bearing.
+FAMILY_CHANNELS = ("outer", "inner", "ball")
+
+
+def family_envelope_spectrum(windows, fs: float, rpm, orders, n_bins: int = FAMILY_BINS,
+                             top: float = FAMILY_TOP, band: str = "kurtogram") -> np.ndarray:
+    """Bearing-independent input: each window's squared envelope spectrum read on one axis per
+    channel of :data:`FAMILY_CHANNELS`, in multiples u = k * top / n_bins (k = 0..n_bins-1) of that
+    channel's rate (BPFO, BPFI, 2 x BSF of the bearing under the sensor), as
+    log10 of its ratio to the median level between 0.5 x shaft and ``top`` x the highest rate.
+    A fault's lines land on u = 1, 2, 3 of its own channel whatever the bearing, speed, sampling
+    rate, gain or resonance; lines at another machine element's rate land between them.
+    ``orders``: [n_windows, 4] or (4,) shaft orders (BPFO, BPFI, BSF, FTF), as
+    :attr:`models.windows.Windows.orders`; a channel whose order is not finite and positive is 0
+    (featureless).  ``band``: as :func:`order_envelope_spectrum` (the fast-kurtogram band at least
+    ``top`` x the highest rate wide, or ``"full"``).  Linear interpolation between the spectrum's
+    bins; above fs/2 the median (0).  Returns [n_windows, len(FAMILY_CHANNELS) * n_bins] float32,
+    the channels one after the other (:class:`models.cnn.CNNClassifier`'s layout)."""
+    w = _as_windows(windows)
+    n = w.shape[0]
+    fr = np.broadcast_to(np.asarray(rpm, dtype=float) / 60.0, (n,))
+    if np.any(~(fr > 0)):
+        raise ParameterError("rpm", rpm, "must be positive for every window")
+    if band not in ENVELOPE_BANDS:
+        raise ParameterError("band", band, "must be 'kurtogram' or 'full'")
+    o = np.asarray(orders, dtype=float)
+    o = np.broadcast_to(o if o.ndim == 2 else o[None, :], (n, o.shape[-1]))
+    if o.shape[1] != 4:
+        raise ParameterError("orders", o.shape, "must be [n_windows, 4] shaft orders (BPFO, BPFI, BSF, FTF)")
+    rates = np.column_stack([o[:, CHARACTERISTIC_ORDERS.index(LINE_FAMILIES[c][0])] * LINE_FAMILIES[c][1]
+                             for c in FAMILY_CHANNELS]) * fr[:, None]
+    rates = np.where(np.isfinite(rates) & (rates > 0), rates, np.nan)
+    u = np.arange(int(n_bins)) * (float(top) / int(n_bins))
+    nb = int(n_bins)
+    out = np.zeros((n, len(FAMILY_CHANNELS) * nb), dtype=np.float32)
+    for i in range(n):
+        fmax = float(top) * float(np.nanmax(rates[i]))
+        b = kurtogram_band(w[i], fs, fmax) if band == "kurtogram" else None
+        freqs, spec = envelope_spectrum(w[i], fs, band=b)
+        ref = (freqs >= 0.5 * fr[i]) & (freqs <= fmax)
+        bg = float(np.median(spec[0, ref])) if ref.any() else 0.0
+        if not bg > 0:
+            continue
+        for c in range(len(FAMILY_CHANNELS)):
+            if np.isfinite(rates[i, c]):
+                v = np.interp(u * rates[i, c], freqs, spec[0], right=bg)
+                out[i, c * nb:(c + 1) * nb] = np.log10(np.maximum(v, 1e-6 * bg) / bg)
     return out
