@@ -353,6 +353,7 @@ class CNNModel(TrainedModel):
         self.clf.fit(self.inputs(train)[keep], y, Xv, yv)
         self.train_seconds = self.clf.fit_seconds_
         self.info = {"params": self.clf.get_params(), "cnn_input": self.cnn_input, "best_epoch": self.clf.best_epoch_,
+                     "best_epochs": self.clf.best_epochs_,
                      "epochs_run": len(self.clf.history_),
                      "early_stopping": "validation loss" if Xv is not None else "none (no validation split)"}
         return self

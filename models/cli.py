@@ -22,7 +22,7 @@ def cmd_train(a):
     from .train import train
 
     m = train(a.data, model=a.model, out_dir=a.out, seed=a.seed, epochs=a.epochs, batch_size=a.batch_size,
-              lr=a.lr, patience=a.patience, prewhiten=a.prewhiten, cnn_input=a.cnn_input, min_visibility=a.min_visibility,
+              lr=a.lr, patience=a.patience, prewhiten=a.prewhiten, cnn_input=a.cnn_input, cnn_networks=a.cnn_networks, min_visibility=a.min_visibility,
               envelope_band=a.envelope_band,
               channel=a.channel, window=a.window, hop=a.hop, progress=not a.quiet, multi_label=a.multi_label)
     summary = {}
@@ -96,6 +96,9 @@ def register(sub):
                         "shaft-order axis (kurtogram band; needs rpm; independent of speed, rate and transfer path); "
                         "'families': the same spectrum in multiples of BPFO, BPFI and 2 BSF, one "
                         "channel each (needs the bearing's orders too; independent of the bearing)")
+    s.add_argument("--cnn-networks", type=_positive_int, default=None, metavar="N",
+                   help="CNN: a seed ensemble of N networks (seeds seed .. seed+N-1, each early-stopped on "
+                        "its own), probabilities averaged (default 1; make sim2real: 5)")
     s.add_argument("--envelope-band", default=None, choices=ENVELOPE_BANDS,
                    help="logreg/forest/gboost: envelope features of the whole band ('full', default) or of each "
                         "window's fast-kurtogram band ('kurtogram')")

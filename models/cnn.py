@@ -12,6 +12,10 @@ network sees shape, not scale — the simulator's SI units and a real sensor's n
   scikit-learn multilabel convention), one logit per label (fault kind) with a sigmoid each
   (``BCEWithLogitsLoss``, per-label ``pos_weight`` = negatives / positives for balance).
 
+With ``n_networks`` > 1 the classifier is a seed ensemble: that many networks, seeds ``seed``,
+``seed + 1``, …, each trained and early-stopped on its own, whose class probabilities are averaged
+(:class:`NetworkEnsemble`); one network is the default.
+
 After every epoch the batch-norm running statistics are recomputed exactly over the training
 windows (one forward pass), so evaluation-mode outputs — validation loss, early stopping, saved
 model — match the current weights even when an epoch has only a few batches.
@@ -87,6 +91,24 @@ def build_network(channels: int = 1, width: int = 16, first_kernel: int = 64, fi
     return nn.Sequential(*layers)
 
 
+class NetworkEnsemble(nn.Module):
+    """Networks whose probabilities are averaged: the output is the logit of the mean probability
+    (multi-class: log of the mean softmax, so softmax(output) = the mean; multi-label: logit of the
+    mean sigmoid), so the ensemble stands wherever one network's logits do."""
+
+    def __init__(self, nets, multilabel: bool = False):
+        super().__init__()
+        self.nets = nn.ModuleList(nets)
+        self.multilabel = bool(multilabel)
+
+    def forward(self, x):
+        z = [net(x).double() for net in self.nets]
+        if self.multilabel:
+            p = torch.stack([torch.sigmoid(v) for v in z]).mean(0)
+            return torch.log(p) - torch.log1p(-p)
+        return torch.log(torch.stack([torch.softmax(v, 1) for v in z]).mean(0))
+
+
 @contextlib.contextmanager
 def _torch_settings(num_threads: int):
     """Deterministic algorithms and a fixed thread count for the duration; restored afterwards."""
@@ -131,7 +153,8 @@ class CNNClassifier(ClassifierMixin, BaseEstimator):
     ``first_kernel``/``first_stride`` of the wide first convolution (must not exceed the window),
     ``dropout`` before the head, ``num_threads`` torch CPU threads (None: min(2, cpu count)),
     ``progress`` tqdm bar over epochs, ``prewhiten`` spectral pre-whitening first, ``label_names``
-    names of the columns of a multi-label ``y`` (None: 0 .. n_labels-1).
+    names of the columns of a multi-label ``y`` (None: 0 .. n_labels-1), ``n_networks`` networks
+    of a seed ensemble (seeds ``seed`` … ``seed + n_networks - 1``, probabilities averaged).
 
     Targets: a 1-D ``y`` of class labels is multi-class (softmax); a 2-D 0/1 indicator ``y``
     [n, n_labels] is multi-label: ``predict_proba`` gives [n, n_labels] sigmoid probabilities,
@@ -139,15 +162,16 @@ class CNNClassifier(ClassifierMixin, BaseEstimator):
     (exact-match) accuracy, ``classes_`` = ``label_names``; ``multilabel_`` tells which.
 
     After :meth:`fit`: ``classes_`` (sorted labels of ``y``, any hashable type), ``n_features_in_``,
-    ``window_``, ``net_``, ``history_`` (one dict per epoch: train/val loss and accuracy, seconds),
-    ``best_epoch_``, ``fit_seconds_``.  Training uses a class-balanced softmax cross-entropy.
+    ``window_``, ``net_`` (the network, or the :class:`NetworkEnsemble`), ``history_`` (one dict
+    per epoch: train/val loss and accuracy, seconds) and ``best_epoch_`` of the first network,
+    ``histories_`` and ``best_epochs_`` of every network, ``fit_seconds_``.  Training uses a class-balanced softmax cross-entropy.
     """
 
     def __init__(self, channels: int = 1, window: int | None = None, epochs: int = 30, batch_size: int = 64,
                  lr: float = 1e-3, weight_decay: float = 1e-4, seed: int = 0, patience: int = 5,
                  width: int = 16, first_kernel: int = 64, first_stride: int = 16, dropout: float = 0.2,
                  num_threads: int | None = None, progress: bool = False, prewhiten: bool = False,
-                 label_names=None):
+                 label_names=None, n_networks: int = 1):
         self.channels = channels
         self.window = window
         self.epochs = epochs
@@ -164,6 +188,7 @@ class CNNClassifier(ClassifierMixin, BaseEstimator):
         self.progress = progress
         self.prewhiten = prewhiten
         self.label_names = label_names
+        self.n_networks = n_networks
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()
@@ -200,6 +225,7 @@ class CNNClassifier(ClassifierMixin, BaseEstimator):
             raise ParameterError("first_stride", self.first_stride,
                                  f"must not exceed first_kernel = {p['first_kernel']}")
         p["dropout"] = _float_param("dropout", self.dropout, 0.0, 0.95, lo_open=False)
+        p["n_networks"] = _int_param("n_networks", self.n_networks, 1, 64)
         nt = self.num_threads if self.num_threads is not None else max(1, min(2, os.cpu_count() or 1))
         p["num_threads"] = _int_param("num_threads", nt, 1, 1024)
         if not isinstance(self.prewhiten, (bool, np.bool_)):
@@ -208,10 +234,18 @@ class CNNClassifier(ClassifierMixin, BaseEstimator):
             raise ParameterError("progress", self.progress, "must be true or false")
         return p
 
-    def _new_net(self, n_classes: int):
+    def _new_net(self, n_classes: int, ensemble: bool = False):
+        """One untrained network; ``ensemble=True``: the :class:`NetworkEnsemble` of ``n_networks``
+        of them when ``n_networks`` > 1 (the architecture a saved state dict is loaded into)."""
         p = self._p_
-        return build_network(p["channels"], p["width"], p["first_kernel"], p["first_stride"], p["dropout"],
-                             bool(self.prewhiten), n_classes)
+
+        def one():
+            return build_network(p["channels"], p["width"], p["first_kernel"], p["first_stride"], p["dropout"],
+                                 bool(self.prewhiten), n_classes)
+
+        if ensemble and p["n_networks"] > 1:
+            return NetworkEnsemble([one() for _ in range(p["n_networks"])], self.multilabel_)
+        return one()
 
     def _as_input(self, X, reset: bool, name: str = "X"):
         from sklearn.utils.validation import validate_data
@@ -301,7 +335,6 @@ class CNNClassifier(ClassifierMixin, BaseEstimator):
         validation loss and stop after ``patience`` epochs without improvement."""
         from sklearn.utils.multiclass import check_classification_targets
         from sklearn.utils.validation import validate_data
-        from tqdm.auto import tqdm
 
         from sklearn.utils.multiclass import type_of_target
 
@@ -343,8 +376,32 @@ class CNNClassifier(ClassifierMixin, BaseEstimator):
             counts = np.bincount(y, minlength=K).astype(np.float64)
         p = self._p_
         t0 = time.perf_counter()
+        nets, histories, best_epochs = [], [], []
+        for k in range(p["n_networks"]):
+            net, history, best_epoch = self._fit_network(p["seed"] + k, X, y, X_val, y_val, has_val, K,
+                                                         pos_w if multilabel else None,
+                                                         None if multilabel else counts)
+            nets.append(net)
+            histories.append(history)
+            best_epochs.append(best_epoch)
+        self.window_ = p["window"]
+        self.history_ = histories[0]
+        self.best_epoch_ = best_epochs[0]
+        self.histories_ = histories
+        self.best_epochs_ = best_epochs
+        self.net_ = nets[0] if len(nets) == 1 else NetworkEnsemble(nets, multilabel).eval()
+        self.fit_seconds_ = time.perf_counter() - t0
+        return self
+
+    def _fit_network(self, seed, X, y, X_val, y_val, has_val, K, pos_w, counts):
+        """Train one network with ``seed``: (net in eval mode with the best epoch's weights, history,
+        best epoch)."""
+        from tqdm.auto import tqdm
+
+        p = self._p_
+        multilabel = self.multilabel_
         with _torch_settings(p["num_threads"]) as torch:
-            torch.manual_seed(p["seed"])
+            torch.manual_seed(seed)
             net = self._new_net(K)
             if multilabel:
                 weight = torch.tensor(pos_w, dtype=torch.float32)
@@ -353,12 +410,13 @@ class CNNClassifier(ClassifierMixin, BaseEstimator):
                 weight = torch.tensor(counts.sum() / (K * counts), dtype=torch.float32)
                 lossf = torch.nn.CrossEntropyLoss(weight=weight)
             opt = torch.optim.Adam(net.parameters(), lr=p["lr"], weight_decay=p["weight_decay"])
-            gen = torch.Generator().manual_seed(p["seed"])
+            gen = torch.Generator().manual_seed(seed)
             Xt, yt = torch.from_numpy(X), torch.from_numpy(y)
             best = (math.inf, None, None)
             history = []
             stale = 0
-            bar = tqdm(range(1, p["epochs"] + 1), desc="cnn", unit="epoch", disable=not self.progress,
+            desc = "cnn" if p["n_networks"] == 1 else f"cnn {seed - p['seed'] + 1}/{p['n_networks']}"
+            bar = tqdm(range(1, p["epochs"] + 1), desc=desc, unit="epoch", disable=not self.progress,
                        leave=False)
             for epoch in bar:
                 te = time.perf_counter()
@@ -403,12 +461,7 @@ class CNNClassifier(ClassifierMixin, BaseEstimator):
             bar.close()
             net.load_state_dict(best[2])
             net.eval()
-        self.window_ = p["window"]
-        self.history_ = history
-        self.best_epoch_ = best[1]
-        self.net_ = net
-        self.fit_seconds_ = time.perf_counter() - t0
-        return self
+        return net, history, best[1]
 
     def predict_proba(self, X, batch_size: int = 512) -> np.ndarray:
         """[n, n_classes] probabilities, columns in ``classes_`` order (multi-label: one sigmoid
@@ -454,6 +507,7 @@ class CNNClassifier(ClassifierMixin, BaseEstimator):
                     "params": params, "estimator_classes": self.classes_.tolist(),
                     "estimator_target": "multilabel" if self.multilabel_ else "multiclass",
                     "history": self.history_, "best_epoch": self.best_epoch_,
+                    "histories": self.histories_, "best_epochs": self.best_epochs_,
                     "fit_seconds": self.fit_seconds_, "torch_version": torch.__version__})
         (d / CONFIG_FILE).write_text(json.dumps(cfg, indent=2))
         return d
@@ -495,7 +549,8 @@ class CNNClassifier(ClassifierMixin, BaseEstimator):
             raise FaultgenError(f"{wpath} is corrupt or not a torch state dict: {type(e).__name__}: {e}") from None
         if not isinstance(state, dict):
             raise FaultgenError(f"{wpath} does not hold a state dict")
-        net = model._new_net(len(classes))
+        model.multilabel_ = target == "multilabel"
+        net = model._new_net(len(classes), ensemble=True)
         try:
             net.load_state_dict(state)
         except (RuntimeError, KeyError, TypeError) as e:
@@ -509,5 +564,7 @@ class CNNClassifier(ClassifierMixin, BaseEstimator):
         model.n_features_in_ = model._p_["channels"] * model._p_["window"]
         model.history_ = list(cfg.get("history") or [])
         model.best_epoch_ = cfg.get("best_epoch")
+        model.histories_ = list(cfg.get("histories") or [model.history_])
+        model.best_epochs_ = list(cfg.get("best_epochs") or [model.best_epoch_])
         model.fit_seconds_ = cfg.get("fit_seconds")
         return model

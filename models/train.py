@@ -120,12 +120,14 @@ def train(data_dir, model="all", out_dir="runs/default", seed: int = 0, epochs: 
           channel: str | None = None, window: int | None = None, hop: int | None = None,
           fs: float | None = None, progress: bool = True, prewhiten: bool | None = None,
           min_visibility: float | None = None, multi_label: bool | None = None,
-          cnn_input: str | None = None, envelope_band: str | None = None) -> dict:
+          cnn_input: str | None = None, envelope_band: str | None = None,
+          cnn_networks: int | None = None) -> dict:
     """Train ``model`` (``'all'`` or one of :data:`models.MODEL_NAMES`) on ``data_dir``.
 
     ``epochs``/``batch_size``/``lr``/``patience``/``prewhiten`` are CNN settings (defaults
     :data:`CNN_DEFAULTS`; ``prewhiten`` whitens each window's spectrum before the network;
-    ``cnn_input`` ``'raw'`` (default), ``'orders'`` or ``'families'``, :data:`models.artifacts.CNN_INPUTS`);
+    ``cnn_input`` ``'raw'`` (default), ``'orders'`` or ``'families'``, :data:`models.artifacts.CNN_INPUTS`;
+    ``cnn_networks`` networks of a seed ensemble, probabilities averaged, default 1);
     ``envelope_band`` (feature models: ``'full'``, the default, or ``'kurtogram'``,
     :func:`models.baselines.envelope_windows`) is where their envelope features are taken.
     ``channel``/``window``/``hop``/``fs`` override :func:`resolve_spec`.  ``min_visibility`` drops
@@ -193,7 +195,7 @@ def train(data_dir, model="all", out_dir="runs/default", seed: int = 0, epochs: 
 
     cnn_kw = dict(CNN_DEFAULTS)
     for k, v in (("epochs", epochs), ("batch_size", batch_size), ("lr", lr), ("patience", patience),
-                 ("prewhiten", prewhiten), ("cnn_input", cnn_input)):
+                 ("prewhiten", prewhiten), ("cnn_input", cnn_input), ("n_networks", cnn_networks)):
         if v is not None:
             cnn_kw[k] = v
     cnn_kw.update(seed=int(seed), progress=progress)

@@ -50,7 +50,9 @@ def _expected_failures(est):
 
 @parametrize_with_checks([make_pipeline("logreg"), _small_forest(), _small_gboost(),
                           CNNClassifier(epochs=2, width=2, first_kernel=1, first_stride=1, batch_size=16,
-                                        num_threads=1)], expected_failed_checks=_expected_failures)
+                                        num_threads=1),
+                          CNNClassifier(epochs=2, width=2, first_kernel=1, first_stride=1, batch_size=16,
+                                        num_threads=1, n_networks=2)], expected_failed_checks=_expected_failures)
 def test_sklearn_estimator_checks(estimator, check):
     check(estimator)
 
@@ -273,3 +275,34 @@ def test_diagnoser_multilabel_each_family_decides_alone(ml_packed):
     with pytest.raises(ParameterError) as e:
         ClassicalDiagnoser(fs=fab.FS, label_names=["outer", "cage"]).fit(X, Y)
     assert e.value.field == "label_names"
+
+
+@pytest.mark.parametrize("multilabel", [False, True])
+def test_cnn_seed_ensemble_is_the_mean_of_its_networks(tmp_path, multilabel):
+    """n_networks = 3: the probabilities equal the mean of three one-network classifiers trained
+    alone with seeds s, s+1, s+2 (each early-stopped on its own); saved and loaded unchanged."""
+    rng = np.random.default_rng(0)
+    X = rng.standard_normal((120, 256)).astype(np.float32)
+    y = (X[:, :20].sum(axis=1) > 0).astype(int)
+    X[y == 1, 100:110] += 2.0
+    if multilabel:
+        y = np.column_stack([y, X[:, 200] > 0]).astype(int)
+    kw = dict(window=256, first_kernel=16, first_stride=4, epochs=4, batch_size=16, patience=2)
+    if multilabel:
+        kw["label_names"] = ["a", "b"]
+    ens = CNNClassifier(n_networks=3, seed=5, **kw).fit(X[:80], y[:80], X[80:], y[80:])
+    singles = [CNNClassifier(seed=5 + k, **kw).fit(X[:80], y[:80], X[80:], y[80:]) for k in range(3)]
+    mean = np.mean([s.predict_proba(X) for s in singles], axis=0)
+    np.testing.assert_allclose(ens.predict_proba(X), mean, atol=1e-12)
+    def losses(history):
+        return [(h["train_loss"], h["val_loss"]) for h in history]
+
+    assert ens.best_epochs_ == [s.best_epoch_ for s in singles]
+    assert [losses(h) for h in ens.histories_] == [losses(s.history_) for s in singles]
+    assert np.abs(singles[0].predict_proba(X) - mean).max() > 1e-4  # the networks do differ
+    ens.save(tmp_path / "m")
+    back = CNNClassifier.load(tmp_path / "m")
+    assert back.n_networks == 3 and back.best_epochs_ == ens.best_epochs_
+    np.testing.assert_allclose(back.predict_proba(X), mean, atol=1e-12)
+    with pytest.raises(ParameterError, match="n_networks"):
+        CNNClassifier(n_networks=0, **kw).fit(X, y)

@@ -4,8 +4,8 @@
 same ``faultgen`` commands a user would type (each step timed):
 
 * **zero-shot** — per task: ``faultgen generate RECIPE`` (faultgen data only), ``faultgen train
-  --model all --cnn-input families --min-visibility 0.05 --hop 1024 --envelope-band kurtogram``
-  (:data:`CNN_INPUT`, :data:`MIN_VISIBILITY`, :data:`HOP`, :data:`ENVELOPE_BAND`), ``faultgen sim2real-eval``;
+  --model all --cnn-input families --cnn-networks 5 --min-visibility 0.05 --hop 1024 --envelope-band
+  kurtogram`` (:data:`CNN_INPUT`, :data:`CNN_NETWORKS`, :data:`MIN_VISIBILITY`, :data:`HOP`, :data:`ENVELOPE_BAND`), ``faultgen sim2real-eval``;
 * **calibrated** — ``faultgen import cwru 97.mat`` and ``faultgen calibrate`` on the healthy CWRU
   97 **only** (``--bearing 6205-2RS --rpm 1796 --fs 12000``), then per task a derived recipe
   (:func:`derived_recipe`: the base recipe plus ``[dataset] calibration = "rig_cwru97.toml"``),
@@ -56,6 +56,9 @@ ENVELOPE_BAND = "kurtogram"
 #: bearing's BPFO, BPFI and 2 x BSF (chosen on the synthetic validation splits over
 #: pre-whitened raw windows, docs/realdata.md).
 CNN_INPUT = "families"
+#: ``faultgen train --cnn-networks``: a seed ensemble of 5 CNNs, probabilities averaged (chosen on the
+#: synthetic validation splits over one network, docs/realdata.md).
+CNN_NETWORKS = 5
 METRICS = "sim2real_metrics.json"
 
 
@@ -120,7 +123,7 @@ def _task(run: Runner, track, task, recipe: Path, out: Path, realdata: Path, job
     if _dataset_stale(ds / "manifest.json", recipe, *deps):
         run(f"{track}/{task} generate", "generate", recipe, "--out", ds, "--jobs", jobs, "--overwrite", "--quiet")
     rdir = out / track / task
-    run(f"{track}/{task} train", "train", "--data", ds, "--model", "all", "--cnn-input", CNN_INPUT,
+    run(f"{track}/{task} train", "train", "--data", ds, "--model", "all", "--cnn-input", CNN_INPUT, "--cnn-networks", CNN_NETWORKS,
         "--min-visibility", MIN_VISIBILITY, "--hop", HOP, "--envelope-band", ENVELOPE_BAND, "--out", rdir, "--quiet")
     run(f"{track}/{task} evaluate", "sim2real-eval", "--run", rdir, "--realdata", realdata, "--data", ds,
         "--out", rdir / "real_eval", "--quiet")
