@@ -342,6 +342,18 @@ def feature_matrix(windows, fs: float, rpm, bpfo_order, n_harmonics: int = 5, ba
     return np.column_stack([cols[c] for c in names]), names
 
 
+def _windows_and_shaft_rates(windows, rpm, band):
+    """(windows [n, length], shaft rate [Hz] per window) for the envelope-spectrum inputs, with
+    ``rpm`` (scalar or [n]) and ``band`` checked."""
+    w = _as_windows(windows)
+    fr = np.broadcast_to(np.asarray(rpm, dtype=float) / 60.0, (w.shape[0],))
+    if np.any(~(fr > 0)):
+        raise ParameterError("rpm", rpm, "must be positive for every window")
+    if band not in ENVELOPE_BANDS:
+        raise ParameterError("band", band, "must be 'kurtogram' or 'full'")
+    return w, fr
+
+
 #: Order axis of :func:`order_envelope_spectrum`: bins of 0.025 shaft orders up to 25.6 orders
 #: (3 harmonics of the highest common characteristic order, BPFI ~ 5-8, plus sidebands).
 ORDER_BINS = 1024
@@ -359,13 +371,8 @@ def order_envelope_spectrum(windows, fs: float, rpm, n_bins: int = ORDER_BINS, s
     whole band.  Between the spectrum's own
     bins values are linearly interpolated; above fs/2 they are the median (ratio 1).  ``rpm``
     scalar or [n_windows].  Returns [n_windows, n_bins] float32."""
-    w = _as_windows(windows)
+    w, fr = _windows_and_shaft_rates(windows, rpm, band)
     n = w.shape[0]
-    fr = np.broadcast_to(np.asarray(rpm, dtype=float) / 60.0, (n,))
-    if np.any(~(fr > 0)):
-        raise ParameterError("rpm", rpm, "must be positive for every window")
-    if band not in ENVELOPE_BANDS:
-        raise ParameterError("band", band, "must be 'kurtogram' or 'full'")
     orders = np.arange(int(n_bins)) * float(step)
     top = orders[-1] + step
     out = np.empty((n, int(n_bins)), dtype=np.float32)
@@ -407,13 +414,8 @@ def family_envelope_spectrum(windows, fs: float, rpm, orders, n_bins: int = FAMI
     ``top`` x the highest rate wide, or ``"full"``).  Linear interpolation between the spectrum's
     bins; above fs/2 the median (0).  Returns [n_windows, len(FAMILY_CHANNELS) * n_bins] float32,
     the channels one after the other (:class:`models.cnn.CNNClassifier`'s layout)."""
-    w = _as_windows(windows)
+    w, fr = _windows_and_shaft_rates(windows, rpm, band)
     n = w.shape[0]
-    fr = np.broadcast_to(np.asarray(rpm, dtype=float) / 60.0, (n,))
-    if np.any(~(fr > 0)):
-        raise ParameterError("rpm", rpm, "must be positive for every window")
-    if band not in ENVELOPE_BANDS:
-        raise ParameterError("band", band, "must be 'kurtogram' or 'full'")
     o = np.asarray(orders, dtype=float)
     o = np.broadcast_to(o if o.ndim == 2 else o[None, :], (n, o.shape[-1]))
     if o.shape[1] != 4:
