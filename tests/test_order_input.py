@@ -132,6 +132,9 @@ def test_family_spectrum_refuses_bad_input_and_zeroes_unknown_families():
     assert abs(float(np.median(S))) < 0.15 and float(S.max()) < 1.0  # noise: no line 10x the median
     with pytest.raises(ParameterError, match="orders"):
         family_envelope_spectrum(x, 12000.0, 1800.0, o[:, :3])
+    o[2, :3] = np.nan  # a window of a bearing without kinematics: refused, not a silent zero input
+    with pytest.raises(ParameterError, match="window 2 has no positive finite BPFO"):
+        family_envelope_spectrum(x, 12000.0, 1800.0, o)
     with pytest.raises(ParameterError, match="rpm"):
         family_envelope_spectrum(x, 12000.0, -1.0, o)
 

@@ -423,6 +423,11 @@ def family_envelope_spectrum(windows, fs: float, rpm, orders, n_bins: int = FAMI
     rates = np.column_stack([o[:, CHARACTERISTIC_ORDERS.index(LINE_FAMILIES[c][0])] * LINE_FAMILIES[c][1]
                              for c in FAMILY_CHANNELS]) * fr[:, None]
     rates = np.where(np.isfinite(rates) & (rates > 0), rates, np.nan)
+    none = np.flatnonzero(np.all(np.isnan(rates), axis=1))
+    if none.size:
+        raise ParameterError("orders", o[none[0]].tolist(), f"window {int(none[0])} has no positive finite BPFO, "
+                             "BPFI or BSF: the families input needs the bearing's characteristic frequencies "
+                             "(its *_hz columns or its geometry)")
     u = np.arange(int(n_bins)) * (float(top) / int(n_bins))
     nb = int(n_bins)
     out = np.zeros((n, len(FAMILY_CHANNELS) * nb), dtype=np.float32)
