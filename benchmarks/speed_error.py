@@ -1,0 +1,78 @@
+"""Report: how the trained models degrade when the given shaft speed is wrong.
+
+Every model and input of faultgen reads the bearing's lines at (characteristic order) x (the
+recording's ``rpm``), so a speed error of e moves every expected line by e relative to the real
+one: a tachometer-less user who types the nominal speed (an induction motor slips 1–4 % below
+synchronous speed) feeds exactly that.  This script scores the saved models of a run on the
+synthetic test split of their dataset with the ``rpm`` of every window multiplied by each factor
+(the signals unchanged), per recording, on the healthy recordings and the statically visible
+spalls (``fault_visibility`` >= 0.05; the ones a model can be asked to find).
+
+Run: ``.venv/bin/python benchmarks/speed_error.py runs/sim2real/zero_shot/binary datasets/sim2real``
+(``--factors 0.97,0.98,0.99,1,1.01,1.02,1.03``, ``--models logreg,forest,gboost,cnn,envelope``).
+Prints one Markdown table: balanced accuracy per recording for each model and factor.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from models.artifacts import load_model
+from models.data import read_split
+from models.metrics import evaluate_probabilities
+from models.windows import make_windows
+
+MIN_VISIBILITY = 0.05
+
+
+def balanced_accuracy_visible(rec) -> float:
+    """Per-recording balanced accuracy over healthy recordings and visible spalls."""
+    keep = (rec["fault"] == "healthy") | (rec["fault_visibility"] >= MIN_VISIBILITY)
+    r = rec[keep]
+    return float(np.mean([np.mean(r["prediction"][r["fault"] == c] == c) for c in sorted(r["fault"].unique())]))
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("run", type=Path, help="training run folder (runs/NAME with one folder per model)")
+    p.add_argument("data", type=Path, help="the dataset the run was trained on (its test split is scored)")
+    p.add_argument("--factors", default="0.97,0.98,0.99,1,1.01,1.02,1.03",
+                   help="multipliers of the given rpm (comma-separated)")
+    p.add_argument("--models", default="logreg,forest,gboost,cnn,envelope")
+    a = p.parse_args(argv)
+    factors = [float(f) for f in a.factors.split(",")]
+    names = [n for n in a.models.split(",") if (a.run / n / "config.json").is_file()]
+    if not names:
+        print(f"speed_error: no saved model of {a.models} under {a.run}", file=sys.stderr)
+        return 2
+    models = {n: load_model(a.run / n) for n in names}
+    spec = models[names[0]].spec
+    batch = read_split(a.data, "test", spec.channel)
+    base = make_windows(batch, spec, require_labels=True, classes=models[names[0]].classes)
+    if "fault_visibility" not in base.recordings:
+        print("speed_error: the test split has no fault_visibility column", file=sys.stderr)
+        return 2
+    vis = base.recordings.set_index("recording_id")["fault_visibility"]
+    scores = {n: [] for n in names}
+    for f in factors:
+        w = dataclasses.replace(base, rpm=base.rpm * f, cache={})
+        for n, m in models.items():
+            _, rec, _ = evaluate_probabilities(w, m.predict_proba(w), None, m.kinds)
+            rec = rec.copy()
+            rec["fault_visibility"] = rec["recording_id"].map(vis).fillna(0.0)
+            scores[n].append(balanced_accuracy_visible(rec))
+    print(f"run `{a.run}`, test split of `{a.data}` ({base.recordings.shape[0]} recordings; healthy + "
+          f"visible spalls), per-recording balanced accuracy with the given rpm x factor:\n")
+    print("| model | " + " | ".join(f"x {f:g}" for f in factors) + " |")
+    print("|---|" + "---|" * len(factors))
+    for n in names:
+        print(f"| {n} | " + " | ".join(f"{v:.2f}" for v in scores[n]) + " |")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
