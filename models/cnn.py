@@ -164,7 +164,8 @@ class CNNClassifier(ClassifierMixin, BaseEstimator):
     After :meth:`fit`: ``classes_`` (sorted labels of ``y``, any hashable type), ``n_features_in_``,
     ``window_``, ``net_`` (the network, or the :class:`NetworkEnsemble`), ``history_`` (one dict
     per epoch: train/val loss and accuracy, seconds) and ``best_epoch_`` of the first network,
-    ``histories_`` and ``best_epochs_`` of every network, ``fit_seconds_``.  Training uses a class-balanced softmax cross-entropy.
+    ``histories_`` and ``best_epochs_`` of every network, ``fit_seconds_``.  Training uses a
+    class-balanced softmax cross-entropy.
     """
 
     def __init__(self, channels: int = 1, window: int | None = None, epochs: int = 30, batch_size: int = 64,
