@@ -355,3 +355,17 @@ def test_recipe_change_rule_decides_on_both_splits():
     assert not decide(sc(0.05, -0.03))["adopt"]  # loses on the old split
     d = decide(sc(0.012, -0.01))
     assert d["gain_on_new"] == pytest.approx(0.012) and d["change_on_old"] == pytest.approx(-0.01)
+
+
+def test_tracks_train_command_parses_and_builds_its_cnn():
+    """The train step of make sim2real is a valid `faultgen train` command line, and its CNN
+    settings (families input, five networks, no pre-whitening) build a model."""
+    from faultgen.cli import build_parser
+    from models.artifacts import new_model
+    from models.sim2real.tracks import CNN_INPUT, CNN_NETWORKS, train_args
+    from models.windows import WindowSpec
+
+    a = build_parser().parse_args([str(v) for v in train_args("datasets/sim2real", "runs/x")])
+    assert (a.cnn_input, a.cnn_networks, a.prewhiten, a.model) == (CNN_INPUT, CNN_NETWORKS, None, "all")
+    m = new_model("cnn", WindowSpec("accel", 12000.0, 4096, 1024), cnn_input=a.cnn_input, n_networks=a.cnn_networks)
+    assert (m.clf.channels, m.clf.n_networks) == (3, 5)

@@ -117,14 +117,20 @@ def _dataset_stale(manifest: Path, recipe: Path, *deps: Path) -> bool:
         return True
 
 
+def train_args(dataset, run_dir) -> list:
+    """The ``faultgen train`` arguments of both tracks for ``dataset`` into ``run_dir``."""
+    return ["train", "--data", dataset, "--model", "all", "--cnn-input", CNN_INPUT, "--cnn-networks", CNN_NETWORKS,
+            "--min-visibility", MIN_VISIBILITY, "--hop", HOP, "--envelope-band", ENVELOPE_BAND, "--out", run_dir,
+            "--quiet"]
+
+
 def _task(run: Runner, track, task, recipe: Path, out: Path, realdata: Path, jobs: int, datasets: Path,
           deps=()) -> dict:
     ds = datasets / recipe.stem  # the derived recipe of the calibrated track is <stem>_calibrated.toml
     if _dataset_stale(ds / "manifest.json", recipe, *deps):
         run(f"{track}/{task} generate", "generate", recipe, "--out", ds, "--jobs", jobs, "--overwrite", "--quiet")
     rdir = out / track / task
-    run(f"{track}/{task} train", "train", "--data", ds, "--model", "all", "--cnn-input", CNN_INPUT, "--cnn-networks", CNN_NETWORKS,
-        "--min-visibility", MIN_VISIBILITY, "--hop", HOP, "--envelope-band", ENVELOPE_BAND, "--out", rdir, "--quiet")
+    run(f"{track}/{task} train", *train_args(ds, rdir))
     run(f"{track}/{task} evaluate", "sim2real-eval", "--run", rdir, "--realdata", realdata, "--data", ds,
         "--out", rdir / "real_eval", "--quiet")
     return {"recipe": str(recipe), "dataset": str(ds), "run": str(rdir),
