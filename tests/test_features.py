@@ -293,3 +293,25 @@ def test_band_limited_windows_and_envelope_windows_of_the_feature_matrix():
     for bad in ((-1.0, top), (RPM, 0.0)):
         with pytest.raises(ParameterError):
             band_limited_windows(w, FS, *bad)
+
+
+@pytest.mark.parametrize("band", [(0.0, 2000.0), (1500.0, 6000.0), (800.0, 2600.0)])
+def test_bandpass_equals_scipy_design_every_call(band):
+    """The cached filter design gives scipy's own Butterworth filter on every call (low-pass,
+    high-pass, band-pass), and a call cannot alter the cached sections."""
+    from scipy import signal
+
+    from faultgen.analysis.features import bandpass
+
+    fs = 12000.0
+    x = np.random.default_rng(5).standard_normal((3, 2048))
+    lo, hi = band
+    if lo <= 0:
+        sos = signal.butter(4, hi, btype="lowpass", fs=fs, output="sos")
+    elif hi >= 0.99 * fs / 2:
+        sos = signal.butter(4, lo, btype="highpass", fs=fs, output="sos")
+    else:
+        sos = signal.butter(4, [lo, hi], btype="bandpass", fs=fs, output="sos")
+    expected = signal.sosfiltfilt(sos, x, axis=-1)
+    for _ in range(2):
+        np.testing.assert_array_equal(bandpass(x, fs, band), expected)

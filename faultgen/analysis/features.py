@@ -18,6 +18,8 @@ Conventions
 """
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from scipy import signal as _sig
 
@@ -110,12 +112,21 @@ def bandpass(windows, fs: float, band, order: int = 4) -> np.ndarray:
     if lo_open and hi_open:
         return x
     if lo_open:
-        sos = _sig.butter(order, hi, btype="lowpass", fs=fs, output="sos")
+        sos = _butter_sos(int(order), (hi,), "lowpass", float(fs))
     elif hi_open:
-        sos = _sig.butter(order, lo, btype="highpass", fs=fs, output="sos")
+        sos = _butter_sos(int(order), (lo,), "highpass", float(fs))
     else:
-        sos = _sig.butter(order, [lo, hi], btype="bandpass", fs=fs, output="sos")
-    return _sig.sosfiltfilt(sos, x, axis=-1)
+        sos = _butter_sos(int(order), (lo, hi), "bandpass", float(fs))
+    return _sig.sosfiltfilt(sos.copy(), x, axis=-1)  # scipy wants a writable array
+
+
+@functools.lru_cache(maxsize=4096)
+def _butter_sos(order: int, edges: tuple, btype: str, fs: float) -> np.ndarray:
+    """Butterworth second-order sections (read-only: callers copy), designed once per (order, edges, type, fs):
+    the kurtogram bands of many windows repeat, and the design costs more than the filtering."""
+    sos = _sig.butter(order, edges[0] if len(edges) == 1 else list(edges), btype=btype, fs=fs, output="sos")
+    sos.setflags(write=False)
+    return sos
 
 
 def envelope_spectrum(windows, fs: float, band=None, squared: bool = True, window: str | None = "hann"):
