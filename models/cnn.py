@@ -235,6 +235,11 @@ class CNNClassifier(ClassifierMixin, BaseEstimator):
             raise ParameterError("progress", self.progress, "must be true or false")
         return p
 
+    def validate_params(self) -> dict:
+        """Check the parameters now, as :meth:`fit` would (ParameterError naming the field); needs
+        ``window`` set.  Returns the validated values."""
+        return self._checked_params()
+
     def _new_net(self, n_classes: int, ensemble: bool = False):
         """One untrained network; ``ensemble=True``: the :class:`NetworkEnsemble` of ``n_networks``
         of them when ``n_networks`` > 1 (the architecture a saved state dict is loaded into)."""

@@ -200,34 +200,42 @@ def train(data_dir, model="all", out_dir="runs/default", seed: int = 0, epochs: 
             cnn_kw[k] = v
     cnn_kw.update(seed=int(seed), progress=progress)
 
+    if "cnn" in names:  # refuse a bad CNN setting before anything is trained or written
+        new_model("cnn", spec, classes, mode, **cnn_kw).clf.validate_params()
+    created = not out_dir.exists()
     out_dir.mkdir(parents=True, exist_ok=True)
-    results, tables, edges, cnn_history = {}, {}, None, None
-    for name in names:
-        log(f"{name}: training")
-        m = new_model(name, spec, classes, mode, **(cnn_kw if name == "cnn" else
-                                                     {"envelope_band": band} if name in baselines.FEATURE_MODELS else {}))
-        m.fit(W["train"], val, seed=int(seed))
-        mdir = m.save(out_dir / name)
-        p_test, dt = _timed_predict(m, W["test"])
-        res, rec, edges = evaluate_probabilities(W["test"], p_test, edges, m.kinds)
-        entry = {"path": name, "kind": m.kind, "test": res, "info": m.info,
-                 "timing": {"train_seconds": m.train_seconds, "inference_seconds": dt,
-                            "inference_windows_per_s": len(W["test"]) / dt if dt > 0 else None}}
-        if val is not None:
-            p_val = m.predict_proba(val)
-            vres, _, _ = evaluate_probabilities(val, p_val, None, m.kinds)
-            entry["validation"] = {"window": vres["window"], "recording": vres["recording"]}
-        results[name] = entry
-        tables[name] = (rec, (W["test"].label, p_test))
-        if isinstance(m, CNNModel):
-            cnn_history = m.history
-            entry["history"] = m.history
-        _write_predictions(rec, mdir / "test_predictions.csv", m.outputs)
-        r = res["recording"]
-        extra = (f", subset acc {_f(r['subset_accuracy'])}, per-kind macro-F1 {_f(r['macro_f1_kinds'])}"
-                 if m.multilabel else "")
-        log(f"{name}: trained in {m.train_seconds:.1f} s; test per recording acc {_f(r['accuracy'])}, "
-            f"balanced {_f(r['balanced_accuracy'])}, macro-F1 {_f(r['macro_f1'])}{extra}")
+    try:
+        results, tables, edges, cnn_history = {}, {}, None, None
+        for name in names:
+            log(f"{name}: training")
+            m = new_model(name, spec, classes, mode, **(cnn_kw if name == "cnn" else
+                                                         {"envelope_band": band} if name in baselines.FEATURE_MODELS else {}))
+            m.fit(W["train"], val, seed=int(seed))
+            mdir = m.save(out_dir / name)
+            p_test, dt = _timed_predict(m, W["test"])
+            res, rec, edges = evaluate_probabilities(W["test"], p_test, edges, m.kinds)
+            entry = {"path": name, "kind": m.kind, "test": res, "info": m.info,
+                     "timing": {"train_seconds": m.train_seconds, "inference_seconds": dt,
+                                "inference_windows_per_s": len(W["test"]) / dt if dt > 0 else None}}
+            if val is not None:
+                p_val = m.predict_proba(val)
+                vres, _, _ = evaluate_probabilities(val, p_val, None, m.kinds)
+                entry["validation"] = {"window": vres["window"], "recording": vres["recording"]}
+            results[name] = entry
+            tables[name] = (rec, (W["test"].label, p_test))
+            if isinstance(m, CNNModel):
+                cnn_history = m.history
+                entry["history"] = m.history
+            _write_predictions(rec, mdir / "test_predictions.csv", m.outputs)
+            r = res["recording"]
+            extra = (f", subset acc {_f(r['subset_accuracy'])}, per-kind macro-F1 {_f(r['macro_f1_kinds'])}"
+                     if m.multilabel else "")
+            log(f"{name}: trained in {m.train_seconds:.1f} s; test per recording acc {_f(r['accuracy'])}, "
+                f"balanced {_f(r['balanced_accuracy'])}, macro-F1 {_f(r['macro_f1'])}{extra}")
+    except BaseException:  # e.g. a CNN setting refused by fit: leave no empty run folder behind
+        if created and not any(out_dir.iterdir()):
+            out_dir.rmdir()
+        raise
 
     metrics = {
         "dataset": {"path": str(data_dir), "splits": {s: _split_summary(w) for s, w in W.items()}},

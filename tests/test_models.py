@@ -366,3 +366,14 @@ def test_feature_model_envelope_band_is_saved_and_used(dataset, tmp_path):
     assert load_model(tmp_path / "lr").envelope_band == "full"
     with pytest.raises(ParameterError, match="envelope_band"):
         new_model("logreg", spec, envelope_band="narrow")
+
+
+@pytest.mark.parametrize("bad", [{"lr": 50.0}, {"cnn_networks": 65}])
+def test_bad_cnn_setting_is_refused_before_anything_is_written(dataset, tmp_path, bad):
+    """`--model all` with a CNN setting fit would refuse: one ParameterError naming the field,
+    before the other models train, and no run folder left behind."""
+    out = tmp_path / "run"
+    field = "n_networks" if "cnn_networks" in bad else "lr"
+    with pytest.raises(ParameterError, match=field):
+        train(dataset, model="all", out_dir=out, epochs=1, progress=False, **bad)
+    assert not out.exists()
