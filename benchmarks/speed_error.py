@@ -19,21 +19,19 @@ import dataclasses
 import sys
 from pathlib import Path
 
-import numpy as np
 
 from models.artifacts import load_model
 from models.data import read_split
 from models.metrics import evaluate_probabilities
+from models.sim2real.crosscheck import balanced_accuracy
+from models.sim2real.tracks import MIN_VISIBILITY
 from models.windows import make_windows
-
-MIN_VISIBILITY = 0.05
 
 
 def balanced_accuracy_visible(rec) -> float:
     """Per-recording balanced accuracy over healthy recordings and visible spalls."""
     keep = (rec["fault"] == "healthy") | (rec["fault_visibility"] >= MIN_VISIBILITY)
-    r = rec[keep]
-    return float(np.mean([np.mean(r["prediction"][r["fault"] == c] == c) for c in sorted(r["fault"].unique())]))
+    return balanced_accuracy(rec["fault"][keep], rec["prediction"][keep])
 
 
 def main(argv=None) -> int:

@@ -122,8 +122,9 @@ def bandpass(windows, fs: float, band, order: int = 4) -> np.ndarray:
 
 @functools.lru_cache(maxsize=4096)
 def _butter_sos(order: int, edges: tuple, btype: str, fs: float) -> np.ndarray:
-    """Butterworth second-order sections (read-only: callers copy), designed once per (order, edges, type, fs):
-    the kurtogram bands of many windows repeat, and the design costs more than the filtering."""
+    """Butterworth second-order sections (read-only: callers copy), designed once per (order,
+    edges, type, fs): the kurtogram bands of many windows repeat, and the design costs more than
+    the filtering."""
     sos = _sig.butter(order, edges[0] if len(edges) == 1 else list(edges), btype=btype, fs=fs, output="sos")
     sos.setflags(write=False)
     return sos
