@@ -167,6 +167,38 @@ def test_spectral_kurtosis_reference_values():
     assert [b["level"] for b in bands] == [0, 1, 1, 1.6, 1.6, 1.6, 2, 2, 2, 2]
 
 
+def _band_sk(x, fs, lo, hi):
+    """SK of one band, computed on its own: the band's FFT bins, Tukey(0.2)-tapered, zero-padded to
+    twice their count (next power of 2), inverse-transformed: E|c|^4 / (E|c|^2)^2 - 2."""
+    from scipy.signal.windows import tukey
+
+    spec = np.fft.rfft(x - x.mean())
+    df = fs / x.size
+    i0, i1 = int(math.ceil(lo / df)), min(int(math.ceil(hi / df)), spec.size)
+    nb = i1 - i0
+    buf = np.zeros(1 << int(math.ceil(math.log2(2 * nb))), dtype=complex)
+    buf[:nb] = spec[i0:i1] * tukey(nb, 0.2)
+    p = np.abs(np.fft.ifft(buf)) ** 2
+    return np.mean(p ** 2) / np.mean(p) ** 2 - 2.0
+
+
+@pytest.mark.parametrize("n", [4096, 8192, 12001])
+def test_spectral_kurtosis_bands_equal_each_band_computed_alone(n):
+    """The bands of one width are transformed together: every band's SK is that band's estimate
+    computed on its own (also with bands excluded by width or frequency)."""
+    rng = np.random.default_rng(n)
+    x = rng.standard_normal(n) * (1 + 6 * (rng.random(n) < 0.01))
+    for kw in ({}, {"min_bandwidth_hz": 700.0, "max_freq_hz": 4500.0}):
+        bands = spectral_kurtosis_bands(x, FS, **kw)
+        scored = [b for b in bands if np.isfinite(b["sk"])]
+        assert 0 < len(scored) <= len(bands)
+        for b in scored:
+            assert b["sk"] == pytest.approx(_band_sk(x, FS, b["lo_hz"], b["hi_hz"]), rel=1e-12, abs=1e-12)
+        for b in bands:
+            if not np.isfinite(b["sk"]):
+                assert b["bandwidth_hz"] < kw.get("min_bandwidth_hz", 0) or b["hi_hz"] > kw.get("max_freq_hz", 1e9)
+
+
 @pytest.mark.parametrize("fs", [12000.0, 20000.0])
 def test_kurtogram_finds_resonance_band(fs):
     x = impulse_train(fs=fs, dur=1.0, noise=0.3)

@@ -13,7 +13,7 @@ import scipy.io
 import fabricated as fab
 from models.sim2real import METRICS_FILE, REPORT_FILE, evaluate_real
 from models.sim2real.plots import CONFUSION_PNG
-from models.sim2real.scoring import (balanced_accuracy, bootstrap_indices, bootstrap_interval, group_sets,
+from models.sim2real.scoring import (_BATCHED, balanced_accuracy, bootstrap_indices, bootstrap_interval, group_sets,
                                      macro_f1, scored_mask)
 from models.sim2real.tracks import derived_recipe
 from models.train import train
@@ -45,6 +45,21 @@ def test_stratified_resampling_keeps_every_class_and_counts():
     for row in idx:
         assert np.bincount(y[row], minlength=3).tolist() == [1, 5, 3]
     np.testing.assert_array_equal(idx, bootstrap_indices(y, n_boot=300, seed=3))  # seeded
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_batched_bootstrap_equals_the_loop(seed):
+    """The vectorised resample scores equal the per-resample metric functions exactly, also with
+    predicted classes that are absent from the true labels (and true classes never predicted)."""
+    rng = np.random.default_rng(seed)
+    y = rng.choice([0, 2, 3], size=23)
+    yhat = rng.choice([0, 1, 2, 4], size=23)
+    for metric, fn in (("balanced_accuracy", balanced_accuracy), ("macro_f1", macro_f1)):
+        fast = bootstrap_interval(y, yhat, metric, n_boot=400, seed=seed)
+        slow = bootstrap_interval(y, yhat, lambda a, b: fn(a, b), n_boot=400, seed=seed)  # not batched
+        assert fast == slow
+        idx = bootstrap_indices(y, 400, seed)
+        np.testing.assert_array_equal(_BATCHED[fn](y, yhat, idx), [fn(y[i], yhat[i]) for i in idx])
 
 
 def _mixture(n_per_class, rng):

@@ -21,6 +21,7 @@ Method
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -53,6 +54,14 @@ def _levels(nlevel: int):
     return rows
 
 
+@functools.lru_cache(maxsize=256)
+def _taper(n_bins: int) -> np.ndarray:
+    """Tukey taper (alpha 0.2) of a band of ``n_bins`` FFT bins (read-only: shared between calls)."""
+    w = tukey(n_bins, 0.2)
+    w.setflags(write=False)
+    return w
+
+
 def spectral_kurtosis_bands(x, fs: float, nlevel: int | None = None, min_bandwidth_hz: float = 0.0,
                             max_freq_hz: float | None = None) -> list[dict]:
     """Spectral kurtosis of every band of the 1/3-binary tree.
@@ -75,6 +84,7 @@ def spectral_kurtosis_bands(x, fs: float, nlevel: int | None = None, min_bandwid
     out = []
     for level, m in _levels(nlevel):
         bw = nyq / m
+        todo = {}  # FFT bins per band -> [(record, first bin)]: the bands of one width go in one 2-D ifft
         for j in range(m):
             lo, hi = j * bw, (j + 1) * bw
             rec = {"level": level, "n_bands": m, "index": j, "lo_hz": lo, "hi_hz": hi,
@@ -84,18 +94,21 @@ def spectral_kurtosis_bands(x, fs: float, nlevel: int | None = None, min_bandwid
                 continue
             i0 = int(math.ceil(lo / df))
             i1 = min(int(math.ceil(hi / df)), n_bins)
-            nb = i1 - i0
-            if nb < 8:
-                continue
-            band = spec[i0:i1] * tukey(nb, 0.2)
+            if i1 - i0 >= 8:
+                todo.setdefault(i1 - i0, []).append((rec, i0))
+        for nb, bands in todo.items():
             length = 1 << int(math.ceil(math.log2(2 * nb)))
-            buf = np.zeros(length, dtype=complex)
-            buf[:nb] = band
-            c = np.fft.ifft(buf)
+            buf = np.zeros((len(bands), length), dtype=complex)
+            for row, (_, i0) in enumerate(bands):
+                buf[row, :nb] = spec[i0:i0 + nb]
+            buf[:, :nb] *= _taper(nb)
+            c = np.fft.ifft(buf, axis=1)
             p = (c * c.conj()).real
-            m2 = p.mean()
-            if m2 > 0:
-                rec["sk"] = float((p * p).mean() / (m2 * m2) - 2.0)
+            m2 = p.mean(axis=1)
+            m4 = (p * p).mean(axis=1)
+            for (rec, _), a, b in zip(bands, m2, m4):
+                if a > 0:
+                    rec["sk"] = float(b / (a * a) - 2.0)
     return out
 
 

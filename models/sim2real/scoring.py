@@ -92,10 +92,45 @@ def bootstrap_interval(y, yhat, metric="balanced_accuracy", n_boot: int = N_BOOT
     if not len(y):
         return {"value": None, "low": None, "high": None, "n": 0, "n_boot": 0}
     idx = bootstrap_indices(y, n_boot, seed)
-    stats = np.array([fn(y[i], yhat[i]) for i in idx])
+    batched = _BATCHED.get(fn)
+    stats = batched(y, yhat, idx) if batched is not None else np.array([fn(y[i], yhat[i]) for i in idx])
     a = (1.0 - level) / 2.0
     lo, hi = np.quantile(stats, [a, 1.0 - a])
     return {"value": fn(y, yhat), "low": float(lo), "high": float(hi), "n": int(len(y)), "n_boot": int(n_boot)}
+
+
+def _resampled_confusions(y, yhat, idx):
+    """[n_boot, K, K] confusion counts [true][predicted] of each resample ``idx[b]`` and the
+    classes present in ``y`` (stratified resamples keep every one of them)."""
+    y, yhat = np.asarray(y, dtype=np.int64), np.asarray(yhat, dtype=np.int64)
+    labels = np.union1d(y, yhat)
+    yi, pi = np.searchsorted(labels, y), np.searchsorted(labels, yhat)
+    k = len(labels)
+    code = (yi * k + pi)[idx] + (np.arange(len(idx)) * k * k)[:, None]
+    counts = np.bincount(code.ravel(), minlength=len(idx) * k * k).reshape(len(idx), k, k)
+    return counts, np.searchsorted(labels, np.unique(y))
+
+
+def _batched_balanced_accuracy(y, yhat, idx) -> np.ndarray:
+    """:func:`balanced_accuracy` of every resample ``idx[b]`` at once."""
+    c, present = _resampled_confusions(y, yhat, idx)
+    rec = c[:, present, present] / c[:, present, :].sum(axis=2)
+    return rec.mean(axis=1)
+
+
+def _batched_macro_f1(y, yhat, idx) -> np.ndarray:
+    """:func:`macro_f1` of every resample ``idx[b]`` at once."""
+    c, present = _resampled_confusions(y, yhat, idx)
+    tp = c[:, present, present].astype(float)
+    fp = c[:, :, present].sum(axis=1) - tp
+    fn = c[:, present, :].sum(axis=2) - tp
+    with np.errstate(invalid="ignore", divide="ignore"):
+        f = np.where(tp == 0, 0.0, 2 * tp / (2 * tp + fp + fn))
+    return f.mean(axis=1)
+
+
+#: Vectorised versions of the :data:`METRICS` (the same numbers, every resample in one pass).
+_BATCHED = {balanced_accuracy: _batched_balanced_accuracy, macro_f1: _batched_macro_f1}
 
 
 def confusion(y, yhat, n_classes: int) -> list[list[int]]:
