@@ -22,11 +22,13 @@ test: $(STAMP)
 	$(PY) -m pytest -q tests
 
 # prints the goal ratios: core vs solve_ivp RK45, this tree vs the baseline commit (core and
-# end-to-end sim2real generation), 1 vs 2 jobs, and the output change vs the baseline
+# end-to-end sim2real generation), 1 vs 2 jobs, the output change vs the baseline, and the
+# real-data evaluation's hot spots (kurtogram, bootstrap) vs the commit before their speed-ups
 bench: $(STAMP)
 	$(PY) benchmarks/bench_integrators.py
 	$(PY) benchmarks/bench_generate.py
 	$(PY) benchmarks/output_change.py
+	$(PY) benchmarks/bench_analysis.py
 
 figures: $(STAMP)
 	$(PY) -m faultgen.physics.figures --out figures
