@@ -9,8 +9,12 @@ synthetic test split of their dataset with the ``rpm`` of every window multiplie
 spalls (``fault_visibility`` >= 0.05; the ones a model can be asked to find).
 
 Run: ``.venv/bin/python benchmarks/speed_error.py runs/sim2real/zero_shot/binary datasets/sim2real``
-(``--factors 0.97,0.98,0.99,1,1.01,1.02,1.03``, ``--models logreg,forest,gboost,cnn,envelope``).
-Prints one Markdown table: balanced accuracy per recording for each model and factor.
+(``--factors 0.97,0.98,0.99,1,1.01,1.02,1.03``, ``--models logreg,forest,gboost,cnn,envelope``,
+``--refine-speed [MAX_ERROR]``).  Prints one Markdown table: balanced accuracy per recording for
+each model and factor.  With ``--refine-speed`` a second table: the same with the shaft speed read
+from each recording's spectrum first (:func:`models.data.refine_speed`; the given rpm and the
+characteristic frequencies both x factor, as a user's would be), and how close the read speed came to
+the simulated one.
 """
 from __future__ import annotations
 
@@ -19,9 +23,10 @@ import dataclasses
 import sys
 from pathlib import Path
 
+import numpy as np
 
 from models.artifacts import load_model
-from models.data import read_split
+from models.data import FREQ_COLUMNS, RowBatch, read_split, refine_speed
 from models.metrics import evaluate_probabilities
 from models.sim2real.crosscheck import balanced_accuracy
 from models.sim2real.tracks import MIN_VISIBILITY
@@ -41,6 +46,8 @@ def main(argv=None) -> int:
     p.add_argument("--factors", default="0.97,0.98,0.99,1,1.01,1.02,1.03",
                    help="multipliers of the given rpm (comma-separated)")
     p.add_argument("--models", default="logreg,forest,gboost,cnn,envelope")
+    p.add_argument("--refine-speed", nargs="?", type=float, const=0.05, default=None, metavar="MAX_ERROR",
+                   help="also score with the shaft speed read from each recording (search +-MAX_ERROR)")
     a = p.parse_args(argv)
     factors = [float(f) for f in a.factors.split(",")]
     names = [n for n in a.models.split(",") if (a.run / n / "config.json").is_file()]
@@ -65,11 +72,44 @@ def main(argv=None) -> int:
             scores[n].append(balanced_accuracy_visible(rec))
     print(f"run `{a.run}`, test split of `{a.data}` ({base.recordings.shape[0]} recordings; healthy + "
           f"visible spalls), per-recording balanced accuracy with the given rpm x factor:\n")
+    _table(names, factors, scores)
+    if a.refine_speed is None:
+        return 0
+    scores = {n: [] for n in names}
+    errors = []
+    for f in factors:
+        b = refine_speed(_given(batch, f), a.refine_speed)
+        errors.append((float(np.median(np.abs(b.meta["rpm"] / batch.meta["rpm"] - 1))), float(b.meta["speed_refined"].mean()),
+                       float(np.mean(np.abs(b.meta["rpm"] / batch.meta["rpm"] - 1) > 0.01))))
+        w = make_windows(b, spec, require_labels=True, classes=models[names[0]].classes)
+        for n, m in models.items():
+            _, rec, _ = evaluate_probabilities(w, m.predict_proba(w), None, m.kinds)
+            rec = rec.copy()
+            rec["fault_visibility"] = rec["recording_id"].map(vis).fillna(0.0)
+            scores[n].append(balanced_accuracy_visible(rec))
+    print(f"\nthe same with the shaft speed read from each recording first (--refine-speed {a.refine_speed:g}):\n")
+    _table(names, factors, scores)
+    print("| read speed: median abs. error | " + " | ".join(f"{100 * e[0]:.2f} %" for e in errors) + " |")
+    print("| share of recordings refined | " + " | ".join(f"{e[1]:.2f}" for e in errors) + " |")
+    print("| share more than 1 % off | " + " | ".join(f"{e[2]:.3f}" for e in errors) + " |")
+    return 0
+
+
+def _table(names, factors, scores):
     print("| model | " + " | ".join(f"x {f:g}" for f in factors) + " |")
     print("|---|" + "---|" * len(factors))
     for n in names:
         print(f"| {n} | " + " | ".join(f"{v:.2f}" for v in scores[n]) + " |")
-    return 0
+
+
+def _given(batch, factor) -> RowBatch:
+    """``batch`` as a user with the speed wrong by ``factor`` would give it: rpm and every
+    characteristic frequency x factor."""
+    meta = batch.meta.copy()
+    for c in ("rpm", *FREQ_COLUMNS):
+        if c in meta:
+            meta[c] = meta[c] * factor
+    return RowBatch(meta, batch.signals, batch.channel)
 
 
 if __name__ == "__main__":

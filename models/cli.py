@@ -53,7 +53,7 @@ def cmd_predict(a):
 
     if a.out:
         check_output_file(a.out)  # before any work (and before a pickled model is loaded)
-    df = predict(a.model, a.input, channel=a.channel, allow_resample=a.allow_resample)
+    df = predict(a.model, a.input, channel=a.channel, allow_resample=a.allow_resample, refine_speed=a.refine_speed)
     if a.out:
         atomic_write(a.out, lambda tmp: df.to_csv(tmp, index=False))  # no partial CSV, normal permissions
         print(json.dumps({"out": a.out, "recordings": len(df),
@@ -61,6 +61,15 @@ def cmd_predict(a):
               file=sys.stderr)
     else:
         df.to_csv(sys.stdout, index=False)
+
+
+def _refine_speed_option(s):
+    from faultgen.analysis.speed import MAX_ERROR
+
+    s.add_argument("--refine-speed", nargs="?", type=float, const=MAX_ERROR, default=None, metavar="MAX_ERROR",
+                   help="read each recording's shaft speed from its own spectrum (shaft harmonics) within "
+                        f"rpm x (1 +- MAX_ERROR), default {MAX_ERROR:g}, before the models see it: for a "
+                        "nameplate or nominal rpm; a record without clear shaft lines keeps its rpm")
 
 
 _positive_int = int_at_least(1)
@@ -147,6 +156,7 @@ def register(sub):
     s.add_argument("--allow-resample", action="store_true",
                    help="accept rows sampled below the model's rate (upsampled: their Nyquist is below the "
                         "model's band, predictions are unreliable)")
+    _refine_speed_option(s)
     s.set_defaults(func=cmd_predict)
 
     def _sim2real_eval(a):
@@ -168,4 +178,5 @@ def register(sub):
                    help="training dataset: a synthetic healthy/outer test row for the envelope-spectrum plot")
     s.add_argument("--out", default=None, metavar="DIR", help="output folder (default RUN/real_eval)")
     s.add_argument("--quiet", action="store_true", help="no progress output on stderr")
+    _refine_speed_option(s)
     s.set_defaults(func=_sim2real_eval)

@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
-from faultgen.errors import FaultgenError
+from faultgen.errors import FaultgenError, ParameterError
 from faultgen.io import dataset as _io
 from faultgen.io.dataset import SPLITS, manifest_fs  # noqa: F401  (re-exported)
 from faultgen.io.parquet import read_schema_names, read_table
@@ -25,6 +25,9 @@ from faultgen.io.parquet import read_schema_names, read_table
 META_COLUMNS = ("recording_id", "source", "label", "fault", "fs", "rpm", "bpfo_hz", "n_balls",
                 "ball_diameter", "pitch_diameter", "contact_angle", "defect_width", "snr_db",
                 "duration", "seed", "fault_visibility")
+
+#: Characteristic frequencies a row may carry [Hz]: they scale with the shaft speed.
+FREQ_COLUMNS = ("bpfo_hz", "bpfi_hz", "bsf_hz", "ftf_hz")
 
 #: Default channel preference when the manifest names none: the housing accelerometer a real rig
 #: has, else the vertical shaft acceleration at the test bearing (an acceleration like a real
@@ -170,6 +173,53 @@ def read_split(data_dir, split: str, channel: str | None = None, ds=None) -> Row
     """All rows of one split of a checked dataset folder (the rows' fs must agree with the manifest)."""
     ds = ds if ds is not None else open_dataset(data_dir)
     return read_files(ds.split_files(split), channel=channel, manifest=ds.manifest, ds=ds)
+
+
+def check_refine_speed(max_error) -> float:
+    """``refine_speed`` (the search half-width of :func:`refine_speed`) as a float, or ParameterError."""
+    try:
+        v = float(max_error)
+    except (TypeError, ValueError):
+        v = float("nan")
+    if not 0.0 < v <= 0.2:
+        raise ParameterError("refine_speed", max_error, "must be a fraction in (0, 0.2] (0.05 = +-5 %)")
+    return v
+
+
+def refined_speed(x, fs, rpm, freqs: dict, max_error: float) -> dict:
+    """The speed fields of one recording after :func:`faultgen.analysis.speed.shaft_speed`: ``rpm``
+    (refined, or the given one), ``rpm_given``, ``speed_prominence``, ``speed_refined`` and every
+    characteristic frequency of ``freqs`` ({column: Hz}) scaled by the same factor, so that the
+    characteristic orders stay.  A recording without a finite positive ``rpm`` or ``fs`` is left
+    as it is (``speed_refined`` False; the models refuse it later with their own message)."""
+    from faultgen.analysis.speed import shaft_speed
+
+    out = {"rpm": rpm, "rpm_given": rpm, "speed_prominence": float("nan"), "speed_refined": False, **freqs}
+    try:
+        ok = float(rpm) > 0 and float(fs) > 0 and np.isfinite(float(rpm)) and np.isfinite(float(fs))
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        return out
+    est = shaft_speed(x, float(fs), float(rpm), max_error)
+    out.update(rpm=est.rpm, speed_prominence=est.prominence, speed_refined=est.refined)
+    out.update({c: (v * est.factor if v is not None else v) for c, v in freqs.items()})
+    return out
+
+
+def refine_speed(batch: RowBatch, max_error: float) -> RowBatch:
+    """``batch`` with every recording's shaft speed read from its own signal
+    (:func:`refined_speed`, :mod:`faultgen.analysis.speed`) within ``rpm`` x (1 ± ``max_error``);
+    the given speed is kept in ``rpm_given``."""
+    max_error = check_refine_speed(max_error)
+    meta = batch.meta.copy()
+    cols = [c for c in FREQ_COLUMNS if c in meta]
+    rows = [refined_speed(x, f, r, {c: meta[c].iloc[i] for c in cols}, max_error)
+            for i, (x, f, r) in enumerate(zip(batch.signals, meta["fs"], meta["rpm"]))]
+    for c in ("rpm", "rpm_given", "speed_prominence", *cols):
+        meta[c] = pd.to_numeric(pd.Series([r[c] for r in rows], index=meta.index), errors="coerce").astype(float)
+    meta["speed_refined"] = [bool(r["speed_refined"]) for r in rows]
+    return RowBatch(meta, batch.signals, batch.channel)
 
 
 def drop_invisible(batch: RowBatch, min_visibility: float) -> tuple[RowBatch, int]:

@@ -6,6 +6,7 @@ Recordings are 0.25 s at 20 kHz; the models use 1024-sample windows (hop 512).
 """
 from __future__ import annotations
 
+import io
 import json
 import shutil
 
@@ -300,6 +301,12 @@ def test_cli_predict_evaluate_and_errors(run, dataset, tmp_path, capsys):
     csv = tmp_path / "pred.csv"
     assert main(["predict", "--model", str(out / "envelope"), "--input", str(f), "--out", str(csv)]) == 0
     assert len(pd.read_csv(csv)) == SPLITS["test"] // 2
+    # --refine-speed: the given and the used speed per recording (unchanged where no shaft lines are read)
+    assert main(["predict", "--model", str(out / "logreg"), "--input", str(f), "--refine-speed"]) == 0
+    ref = pd.read_csv(io.StringIO(capsys.readouterr().out))
+    assert list(ref.columns[-3:]) == ["rpm_given", "rpm", "speed_refined"] and len(ref) == SPLITS["test"] // 2
+    moved = (ref["rpm"] / ref["rpm_given"] - 1).abs()
+    assert (moved[~ref["speed_refined"]] == 0).all() and (moved <= 0.05 + 1e-12).all()
     assert main(["evaluate", "--model", str(out / "logreg"), "--data", str(dataset), "--split", "validation"]) == 0
     ev = json.loads(capsys.readouterr().out)
     assert ev["split"] == "validation" and ev["recording"]["n"] == SPLITS["validation"]

@@ -369,3 +369,16 @@ def test_tracks_train_command_parses_and_builds_its_cnn():
     assert (a.cnn_input, a.cnn_networks, a.prewhiten, a.model) == (CNN_INPUT, CNN_NETWORKS, None, "all")
     m = new_model("cnn", WindowSpec("accel", 12000.0, 4096, 1024), cnn_input=a.cnn_input, n_networks=a.cnn_networks)
     assert (m.clf.channels, m.clf.n_networks) == (3, 5)
+
+
+def test_tracks_evaluate_command_parses_and_refines_the_speed_per_task():
+    """The evaluate step of make sim2real is a valid `faultgen sim2real-eval` command line; the
+    4-class task reads each record's shaft speed (REFINE_SPEED), the binary one takes the given rpm."""
+    from faultgen.cli import build_parser
+    from models.sim2real.tracks import REFINE_SPEED, evaluate_args
+
+    p = build_parser()
+    four = p.parse_args([str(v) for v in evaluate_args("4class", "runs/x/4class", "real", "datasets/multiclass")])
+    two = p.parse_args([str(v) for v in evaluate_args("binary", "runs/x/binary", "real", "datasets/sim2real")])
+    assert four.refine_speed == REFINE_SPEED["4class"] == 0.05 and two.refine_speed is None
+    assert four.out == str(Path("runs/x/4class") / "real_eval") and four.quiet

@@ -284,3 +284,19 @@ def test_multiclass_real_evaluation_end_to_end(runs4, fake_real4, tmp_path):
     assert set(m2["models"]["envelope"]["not_scored"]) == {"cwru-105-DE", "cwru-222-DE"}
     binary_ids = set(m2["groups"]["all_cwru_outer"]["outer"]) | set(m2["groups"]["all_cwru_outer"]["healthy"])
     assert set(mc2["per_recording"]) == binary_ids
+def test_real_evaluation_with_the_shaft_speed_read_from_each_record(runs4, fake_real4, tmp_path):
+    """--refine-speed: every record carries the given and the used speed; the ones refined moved by at
+    most the search width, the others kept the given one; the report says how many."""
+    _, r2 = runs4
+    out = tmp_path / "eval_speed"
+    m = evaluate_real(r2, fake_real4, out_dir=out, expert=False, fault_elsewhere=False, refine_speed=0.05)
+    assert m["preprocessing"]["refine_speed"] == 0.05
+    for r in m["recordings"]:
+        assert r["rpm_given"] == 1796.0 and isinstance(r["speed_refined"], bool)
+        if r["speed_refined"]:
+            assert abs(r["rpm"] / r["rpm_given"] - 1) <= 0.05 + 1e-12
+        else:
+            assert r["rpm"] == r["rpm_given"]
+    assert "**Shaft speed.**" in (out / REPORT_FILE).read_text()
+    plain = evaluate_real(r2, fake_real4, out_dir=tmp_path / "eval_plain", expert=False, fault_elsewhere=False)
+    assert plain["preprocessing"]["refine_speed"] is None and "rpm_given" not in plain["recordings"][0]

@@ -15,6 +15,7 @@ def cmd_sim2real_eval(a) -> None:
               "recordings)")
         return
     out = a.out if a.out else Path(a.run) / "real_eval"
-    m = evaluate_real(a.run, real, out_dir=out, dataset_dir=a.data, progress=not getattr(a, "quiet", False))
+    m = evaluate_real(a.run, real, out_dir=out, dataset_dir=a.data, progress=not getattr(a, "quiet", False),
+                      refine_speed=getattr(a, "refine_speed", None))
     print(format_summary(m))
     print(f"wrote {Path(out) / METRICS_FILE} and {Path(out) / REPORT_FILE}")

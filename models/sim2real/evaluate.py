@@ -31,6 +31,7 @@ from faultgen.realdata.folder import group_members, import_realdata, recording_r
 
 from ..artifacts import CONFIG_FILE, MODEL_NAMES, DiagnoserModel, load_model
 from ..classes import HEALTHY
+from ..data import FREQ_COLUMNS, check_refine_speed, refined_speed
 from ..metrics import THRESHOLD, classification_metrics, jsonable
 from ..windows import WindowSpec, make_windows
 from .plots import PLOTS, plot_confusion_matrices, plot_envelope_spectra, plot_per_recording, plot_score_distributions
@@ -209,7 +210,7 @@ def _record_scores(rows) -> dict:
 def evaluate_real(run_dir, realdata_dir, out_dir=None, models=None, dataset_dir=None,
                   common_fs="min", expert: bool = True, expert_window_s: float = EXPERT_WINDOW_S,
                   rows: list[dict] | None = None, progress: bool = False,
-                  fault_elsewhere: bool = True) -> dict:
+                  fault_elsewhere: bool = True, refine_speed: float | None = None) -> dict:
     """Evaluate the saved models of ``run_dir`` (and the untrained expert baseline) on real data.
 
     ``run_dir``: a training run (``run_dir/<model>/config.json``); ``models``: names to use
@@ -220,7 +221,10 @@ def evaluate_real(run_dir, realdata_dir, out_dir=None, models=None, dataset_dir=
     split gives a synthetic healthy and outer recording for the envelope-spectrum plot.
     ``fault_elsewhere``: also score the other sensor of every CWRU record (fan end of the drive-end
     and healthy records, drive end of the fan-end ones) as healthy
-    (:func:`faultgen.realdata.folder.fault_elsewhere_rows`).
+    (:func:`faultgen.realdata.folder.fault_elsewhere_rows`).  ``refine_speed``: read every record's
+    shaft speed from its own signal within ``rpm`` x (1 ± refine_speed) first
+    (:func:`models.data.refine_speed`, :mod:`faultgen.analysis.speed`; no labels used); None: the
+    given speeds.
 
     Writes ``out_dir`` (default ``run_dir/real_eval``) ``/real_metrics.json``, ``/real_report.md``
     and PNGs; returns the metrics dict: ``recordings`` (per-recording metadata, group, whole-record
@@ -230,6 +234,8 @@ def evaluate_real(run_dir, realdata_dir, out_dir=None, models=None, dataset_dir=
     """
     log = (lambda msg: print(f"[faultgen sim2real] {msg}", file=sys.stderr, flush=True)) if progress else (lambda m: None)
     run_dir = Path(run_dir)
+    if refine_speed is not None:
+        refine_speed = check_refine_speed(refine_speed)
     if not run_dir.is_dir():
         raise FaultgenError(f"run folder {run_dir} does not exist (train first: faultgen train --out {run_dir})")
     names = saved_models(run_dir, models)
@@ -240,6 +246,10 @@ def evaluate_real(run_dir, realdata_dir, out_dir=None, models=None, dataset_dir=
         rows = import_realdata(realdata_dir, fault_elsewhere=fault_elsewhere)
     log(f"{len(rows)} real recordings; models: {', '.join(names) or 'none'}")
     hrows = harmonize_rates(rows, common_fs)
+    if refine_speed is not None:
+        hrows = _refine_rows(hrows, refine_speed)
+        log(f"shaft speed read from {sum(r['speed_refined'] for r in hrows)} of {len(hrows)} records "
+            f"(within +-{refine_speed:.0%} of the given rpm)")
     groups = group_members(hrows)
     recscore = _record_scores(hrows)
 
@@ -267,7 +277,9 @@ def evaluate_real(run_dir, realdata_dir, out_dir=None, models=None, dataset_dir=
             "fault_position": r.get("fault_position"), "load_hp": r.get("load_hp"), "rpm": r.get("rpm"),
             "bpfo_hz": r.get("bpfo_hz"), "fs_file": r["fs_file"], "fs_common": float(r["fs"]),
             "duration_s": float(np.asarray(r["accel"]).size / float(r["fs"])),
-            "channel": r.get("channel"), "role": recording_role(rid, groups), **recscore[rid]})
+            "channel": r.get("channel"), "role": recording_role(rid, groups), **recscore[rid],
+            **({k: r[k] for k in ("rpm_given", "speed_prominence", "speed_refined")} if refine_speed is not None
+               else {})})
     metrics = {
         "run_dir": str(run_dir), "realdata_dir": None if realdata_dir is None else str(realdata_dir),
         "dataset_dir": None if dataset_dir is None else str(dataset_dir),
@@ -279,6 +291,7 @@ def evaluate_real(run_dir, realdata_dir, out_dir=None, models=None, dataset_dir=
                                     for src in sorted({r.get("dataset") for r in hrows})},
             "note": "rows of one source are resampled to one common rate first (common analog band), "
                     "then by models.windows to each model's rate; rate_audit lists both steps",
+            "refine_speed": refine_speed,
         },
         "expert": {"method": "ClassicalDiagnoser(thresholds={family: PHYSICS_THRESHOLD for every family})",
                    "window_s": expert_window_s} if expert else None,
@@ -298,6 +311,16 @@ def evaluate_real(run_dir, realdata_dir, out_dir=None, models=None, dataset_dir=
     write_real_report(out_dir, metrics, plots)
     log(f"wrote {out_dir / METRICS_FILE} and {out_dir / REPORT_FILE}")
     return metrics
+
+
+def _refine_rows(rows, max_error: float) -> list[dict]:
+    """Copies of ``rows`` with the speed fields of :func:`models.data.refined_speed`."""
+    out = []
+    for r in rows:
+        freqs = {c: r.get(c) for c in FREQ_COLUMNS if r.get(c) is not None}
+        out.append({**r, **refined_speed(np.asarray(r["accel"], dtype=np.float64), r.get("fs"), r.get("rpm"),
+                                         freqs, max_error)})
+    return out
 
 
 # -- synthetic examples ---------------------------------------------------------------------------------

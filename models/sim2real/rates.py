@@ -21,11 +21,8 @@ import pandas as pd
 
 from faultgen.errors import FaultgenError
 
-from ..data import META_COLUMNS, RowBatch
+from ..data import FREQ_COLUMNS, META_COLUMNS, RowBatch
 from ..windows import WindowSpec, rate_ratio, resample
-
-#: Characteristic frequencies carried to the models (the classical diagnoser reads them).
-FREQ_COLUMNS = ("bpfo_hz", "bpfi_hz", "bsf_hz", "ftf_hz")
 
 
 # -- rates ----------------------------------------------------------------------------------------------

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from faultgen.realdata.folder import GROUP_TITLES, GROUPS
 
 REPORT_FILE = "real_report.md"
@@ -34,6 +36,13 @@ def write_real_report(out_dir, metrics: dict, plots: dict) -> Path:
          + ", ".join(f"{k} {v}" for k, v in metrics["preprocessing"]["fs_common_by_source"].items())
          + " Hz; model rates: " + ", ".join(sorted({f"{m['spec']['fs']:g} Hz" for m in metrics["models"].values()}))
          + ". All windows of one model are at that model's rate (rate audit in `real_metrics.json`).", ""]
+    if metrics["preprocessing"].get("refine_speed") is not None:
+        recs = metrics["recordings"]
+        moved = [abs(r["rpm"] / r["rpm_given"] - 1) for r in recs if r.get("speed_refined")]
+        L += [f"**Shaft speed.** read from each record within ±{metrics['preprocessing']['refine_speed']:.0%} of the "
+              f"given rpm (`--refine-speed`, no labels): {len(moved)} of {len(recs)} records refined"
+              + (f", median change {100 * float(np.median(moved)):.2f} %, largest {100 * max(moved):.2f} %" if moved else "")
+              + "; the others keep the given rpm (no shaft lines above the acceptance level).", ""]
     L += ["## Summary (balanced accuracy / ROC AUC)", "",
           "| model | trained on | diagnosable rec. | diagnosable win. | 197–200 rec. | 197–200 win. | all CWRU outer rec. | all CWRU outer win. |",
           "|---|---|---|---|---|---|---|---|"]

@@ -5,7 +5,8 @@ same ``faultgen`` commands a user would type (each step timed):
 
 * **zero-shot** — per task: ``faultgen generate RECIPE`` (faultgen data only), ``faultgen train
   --model all --cnn-input families --cnn-networks 5 --min-visibility 0.05 --hop 1024 --envelope-band
-  kurtogram`` (:data:`CNN_INPUT`, :data:`CNN_NETWORKS`, :data:`MIN_VISIBILITY`, :data:`HOP`, :data:`ENVELOPE_BAND`), ``faultgen sim2real-eval``;
+  kurtogram`` (:data:`CNN_INPUT`, :data:`CNN_NETWORKS`, :data:`MIN_VISIBILITY`, :data:`HOP`, :data:`ENVELOPE_BAND`), ``faultgen sim2real-eval``
+  (``--refine-speed 0.05`` for the 4-class task, :data:`REFINE_SPEED`);
 * **calibrated** — ``faultgen import cwru 97.mat`` and ``faultgen calibrate`` on the healthy CWRU
   97 **only** (``--bearing 6205-2RS --rpm 1796 --fs 12000``), then per task a derived recipe
   (:func:`derived_recipe`: the base recipe plus ``[dataset] calibration = "rig_cwru97.toml"``),
@@ -59,6 +60,10 @@ CNN_INPUT = "families"
 #: ``faultgen train --cnn-networks``: a seed ensemble of 5 CNNs, probabilities averaged (chosen on the
 #: synthetic validation splits over one network, docs/realdata.md).
 CNN_NETWORKS = 5
+#: ``faultgen sim2real-eval --refine-speed``: tasks whose evaluation reads every real record's shaft
+#: speed from its spectrum first (search half-width), chosen per task by a rule on the synthetic
+#: speed-error report (docs/realdata.md): on for the 4-class task, off for the binary one.
+REFINE_SPEED = {"4class": 0.05}
 METRICS = "sim2real_metrics.json"
 
 
@@ -124,6 +129,13 @@ def train_args(dataset, run_dir) -> list:
             "--quiet"]
 
 
+def evaluate_args(task, run_dir, realdata, dataset) -> list:
+    """The ``faultgen sim2real-eval`` arguments of both tracks for ``task`` (:data:`REFINE_SPEED`)."""
+    refine = REFINE_SPEED.get(task)
+    return ["sim2real-eval", "--run", run_dir, "--realdata", realdata, "--data", dataset,
+            "--out", Path(run_dir) / "real_eval", "--quiet", *(("--refine-speed", refine) if refine else ())]
+
+
 def _task(run: Runner, track, task, recipe: Path, out: Path, realdata: Path, jobs: int, datasets: Path,
           deps=()) -> dict:
     ds = datasets / recipe.stem  # the derived recipe of the calibrated track is <stem>_calibrated.toml
@@ -131,8 +143,7 @@ def _task(run: Runner, track, task, recipe: Path, out: Path, realdata: Path, job
         run(f"{track}/{task} generate", "generate", recipe, "--out", ds, "--jobs", jobs, "--overwrite", "--quiet")
     rdir = out / track / task
     run(f"{track}/{task} train", *train_args(ds, rdir))
-    run(f"{track}/{task} evaluate", "sim2real-eval", "--run", rdir, "--realdata", realdata, "--data", ds,
-        "--out", rdir / "real_eval", "--quiet")
+    run(f"{track}/{task} evaluate", *evaluate_args(task, rdir, realdata, ds))
     return {"recipe": str(recipe), "dataset": str(ds), "run": str(rdir),
             "metrics_file": str(rdir / "real_eval" / METRICS_FILE)}
 
