@@ -10,11 +10,12 @@ spalls (``fault_visibility`` >= 0.05; the ones a model can be asked to find).
 
 Run: ``.venv/bin/python benchmarks/speed_error.py runs/sim2real/zero_shot/binary datasets/sim2real``
 (``--factors 0.97,0.98,0.99,1,1.01,1.02,1.03``, ``--models logreg,forest,gboost,cnn,envelope``,
-``--refine-speed [MAX_ERROR]``).  Prints one Markdown table: balanced accuracy per recording for
+``--refine-speed [MAX_ERROR]``, ``--plot PNG``).  Prints one Markdown table: balanced accuracy per recording for
 each model and factor.  With ``--refine-speed`` a second table: the same with the shaft speed read
 from each recording's spectrum first (:func:`models.data.refine_speed`; the given rpm and the
 characteristic frequencies both x factor, as a user's would be), and how close the read speed came to
-the simulated one.
+the simulated one.  ``--plot`` draws the same numbers: balanced accuracy against the speed factor,
+one line per model, given (solid) and read (dashed) speed.
 """
 from __future__ import annotations
 
@@ -48,6 +49,7 @@ def main(argv=None) -> int:
     p.add_argument("--models", default="logreg,forest,gboost,cnn,envelope")
     p.add_argument("--refine-speed", nargs="?", type=float, const=0.05, default=None, metavar="MAX_ERROR",
                    help="also score with the shaft speed read from each recording (search +-MAX_ERROR)")
+    p.add_argument("--plot", type=Path, default=None, metavar="PNG", help="write the tables as a figure")
     a = p.parse_args(argv)
     factors = [float(f) for f in a.factors.split(",")]
     names = [n for n in a.models.split(",") if (a.run / n / "config.json").is_file()]
@@ -73,7 +75,10 @@ def main(argv=None) -> int:
     print(f"run `{a.run}`, test split of `{a.data}` ({base.recordings.shape[0]} recordings; healthy + "
           f"visible spalls), per-recording balanced accuracy with the given rpm x factor:\n")
     _table(names, factors, scores)
+    given = scores
     if a.refine_speed is None:
+        if a.plot:
+            _plot(a.plot, names, factors, given, None, a.run)
         return 0
     scores = {n: [] for n in names}
     errors = []
@@ -92,7 +97,32 @@ def main(argv=None) -> int:
     print("| read speed: median abs. error | " + " | ".join(f"{100 * e[0]:.2f} %" for e in errors) + " |")
     print("| share of recordings refined | " + " | ".join(f"{e[1]:.2f}" for e in errors) + " |")
     print("| share more than 1 % off | " + " | ".join(f"{e[2]:.3f}" for e in errors) + " |")
+    if a.plot:
+        _plot(a.plot, names, factors, given, scores, a.run)
     return 0
+
+
+def _plot(path, names, factors, given, read, run):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    for k, n in enumerate(names):
+        c = f"C{k}"
+        ax.plot(factors, given[n], "-o", color=c, label=f"{n}, given rpm")
+        if read is not None:
+            ax.plot(factors, read[n], "--s", color=c, label=f"{n}, speed read from the record")
+    ax.set_xlabel("given rpm / simulated rpm")
+    ax.set_ylabel("balanced accuracy per recording\n(healthy + visible spalls)")
+    ax.set_title(f"{run}: synthetic test split", fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    print(f"\nwrote {path}")
 
 
 def _table(names, factors, scores):

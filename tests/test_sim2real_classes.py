@@ -60,6 +60,9 @@ def test_batched_bootstrap_equals_the_loop(seed):
         assert fast == slow
         idx = bootstrap_indices(y, 400, seed)
         np.testing.assert_array_equal(_BATCHED[fn](y, yhat, idx), [fn(y[i], yhat[i]) for i in idx])
+    names = np.array(["healthy", "inner", "outer", "x", "ball"])  # class names instead of indices
+    assert bootstrap_interval(names[y], names[yhat], n_boot=300, seed=seed) == \
+        bootstrap_interval(y, yhat, n_boot=300, seed=seed)
 
 
 def _mixture(n_per_class, rng):

@@ -102,8 +102,8 @@ def bootstrap_interval(y, yhat, metric="balanced_accuracy", n_boot: int = N_BOOT
 def _resampled_confusions(y, yhat, idx):
     """[n_boot, K, K] confusion counts [true][predicted] of each resample ``idx[b]`` and the
     classes present in ``y`` (stratified resamples keep every one of them)."""
-    y, yhat = np.asarray(y, dtype=np.int64), np.asarray(yhat, dtype=np.int64)
-    labels = np.union1d(y, yhat)
+    y, yhat = np.asarray(y), np.asarray(yhat)
+    labels = np.union1d(y, yhat)  # any label type: indices into the sorted union
     yi, pi = np.searchsorted(labels, y), np.searchsorted(labels, yhat)
     k = len(labels)
     code = (yi * k + pi)[idx] + (np.arange(len(idx)) * k * k)[:, None]
