@@ -66,12 +66,7 @@ def main(argv=None) -> int:
     vis = base.recordings.set_index("recording_id")["fault_visibility"]
     scores = {n: [] for n in names}
     for f in factors:
-        w = dataclasses.replace(base, rpm=base.rpm * f, cache={})
-        for n, m in models.items():
-            _, rec, _ = evaluate_probabilities(w, m.predict_proba(w), None, m.kinds)
-            rec = rec.copy()
-            rec["fault_visibility"] = rec["recording_id"].map(vis).fillna(0.0)
-            scores[n].append(balanced_accuracy_visible(rec))
+        _score(models, dataclasses.replace(base, rpm=base.rpm * f, cache={}), vis, scores)
     print(f"run `{a.run}`, test split of `{a.data}` ({base.recordings.shape[0]} recordings; healthy + "
           f"visible spalls), per-recording balanced accuracy with the given rpm x factor:\n")
     _table(names, factors, scores)
@@ -84,14 +79,9 @@ def main(argv=None) -> int:
     errors = []
     for f in factors:
         b = refine_speed(_given(batch, f), a.refine_speed)
-        errors.append((float(np.median(np.abs(b.meta["rpm"] / batch.meta["rpm"] - 1))), float(b.meta["speed_refined"].mean()),
-                       float(np.mean(np.abs(b.meta["rpm"] / batch.meta["rpm"] - 1) > 0.01))))
-        w = make_windows(b, spec, require_labels=True, classes=models[names[0]].classes)
-        for n, m in models.items():
-            _, rec, _ = evaluate_probabilities(w, m.predict_proba(w), None, m.kinds)
-            rec = rec.copy()
-            rec["fault_visibility"] = rec["recording_id"].map(vis).fillna(0.0)
-            scores[n].append(balanced_accuracy_visible(rec))
+        off = np.abs(b.meta["rpm"] / batch.meta["rpm"] - 1)
+        errors.append((float(np.median(off)), float(b.meta["speed_refined"].mean()), float(np.mean(off > 0.01))))
+        _score(models, make_windows(b, spec, require_labels=True, classes=models[names[0]].classes), vis, scores)
     print(f"\nthe same with the shaft speed read from each recording first (--refine-speed {a.refine_speed:g}):\n")
     _table(names, factors, scores)
     print("| read speed: median abs. error | " + " | ".join(f"{100 * e[0]:.2f} %" for e in errors) + " |")
@@ -100,6 +90,15 @@ def main(argv=None) -> int:
     if a.plot:
         _plot(a.plot, names, factors, given, scores, a.run)
     return 0
+
+
+def _score(models, windows, vis, scores):
+    """Append each model's :func:`balanced_accuracy_visible` on ``windows`` to ``scores[name]``."""
+    for n, m in models.items():
+        _, rec, _ = evaluate_probabilities(windows, m.predict_proba(windows), None, m.kinds)
+        rec = rec.copy()
+        rec["fault_visibility"] = rec["recording_id"].map(vis).fillna(0.0)
+        scores[n].append(balanced_accuracy_visible(rec))
 
 
 def _plot(path, names, factors, given, read, run):
