@@ -36,6 +36,11 @@ KIND_SIZE_PARAMETERS = {"outer": ("defect_width", "defect_depth"),
                         "cage": ("cage_irregularity",)}
 
 
+#: Structural modes of the path from the test bearing to the sensor: Scenario fields
+#: ``path_mode<k>_frequency`` / ``_damping`` / ``_gain`` for each k (faultgen.physics.sensors.transfer_path).
+PATH_MODES = (1, 2)
+
+
 def fault_names(kinds=FAULT_KINDS) -> tuple[str, ...]:
     """'healthy', each single kind, then every combination ('+'-joined, names sorted)."""
     out = [HEALTHY]
@@ -270,6 +275,18 @@ PARAMETERS: dict[str, Parameter] = {p.name: p for p in [
       "axial preload on both bearings (a wave spring, as in most electric motors): every ball stays "
       "loaded all round the race, as an equivalent radial interference (0 = none: clearance and a "
       "load zone)", unit="N", low=0.0, high=1e5),
+    # -- structural modes of the path from the test bearing to the sensor (sensors.transfer_path) ---
+    # Housing, bracket and frame modes: the bearing's impacts reach the sensor through several
+    # resonance bands, not one; the rig background comes from other sources along other paths.
+    *(q for k in PATH_MODES for q in (
+        P(f"path_mode{k}_frequency", "measurement", "float", 0.0,
+          f"structural mode {k} of the path from the test bearing to the sensor (0 = none)", unit="Hz",
+          low=0.0, high=1e5, high_open=True),
+        P(f"path_mode{k}_damping", "measurement", "float", 0.05, f"damping ratio of path mode {k}",
+          low=0.001, high=1.0),
+        P(f"path_mode{k}_gain", "measurement", "float", 0.0,
+          f"peak gain of path mode {k}: the path carries its frequency ~ (1 + gain) x (0 = no mode)",
+          low=0.0, high=1e3))),
 ]}
 del P
 

@@ -367,3 +367,83 @@ def test_sines_is_the_sum_of_the_sines(n, fs):
     np.testing.assert_allclose(sensors.sines(f[:1], ph[:1], a[:1], n, fs, out=base.copy()),
                                base + a[0] * sensors.sine(f[0], ph[0], n, fs), rtol=0, atol=1e-14 * a[0])
     assert not np.any(sensors.sines([], [], [], n, fs))
+
+
+def _modal_sum(f, modes):
+    """Closed form of the path: H(i w) = 1 + sum_k g_k (2 zeta_k w_k i w) / (w_k^2 - w^2 + 2 zeta_k w_k i w)."""
+    w = 2j * math.pi * np.asarray(f, dtype=float)
+    h = np.ones_like(w)
+    for f_n, z, g in modes:
+        wn = 2 * math.pi * f_n
+        h = h + g * 2 * z * wn * w / (w * w + 2 * z * wn * w + wn * wn)
+    return h
+
+
+def test_transfer_path_steady_state_matches_the_modal_sum():
+    fs = 400000.0
+    modes = ((2000.0, 0.03, 4.0), (5500.0, 0.05, 1.5))
+    t = np.arange(int(0.2 * fs)) / fs
+    for f in (500.0, 2000.0, 3500.0, 5500.0, 9000.0):
+        y = sensors.transfer_path(np.sin(2 * math.pi * f * t), fs, modes)
+        tail = slice(t.size // 2, None)  # the modes' transients (tau = 1 / (zeta w) < 3 ms) have died out
+        amp = math.hypot(2 * np.mean(y[tail] * np.sin(2 * math.pi * f * t[tail])),
+                         2 * np.mean(y[tail] * np.cos(2 * math.pi * f * t[tail])))
+        assert amp == pytest.approx(abs(_modal_sum([f], modes)[0]), rel=2e-3), f
+    # an isolated mode raises its frequency by 1 + gain; far from every mode the path is transparent
+    assert abs(_modal_sum([2000.0], modes)[0]) == pytest.approx(5.0, rel=0.05)
+    assert abs(_modal_sum([50.0], modes)[0]) == pytest.approx(1.0, abs=0.01)
+
+
+def test_transfer_path_impulse_response_matches_solve_ivp():
+    """The discrete filter against the modal ODE integrated by solve_ivp: q_k'' + 2 zeta_k w_k q_k'
+    + w_k^2 q_k = x, y = x + sum_k g_k 2 zeta_k w_k q_k', for a half-sine pulse of 0.2 ms."""
+    from scipy.integrate import solve_ivp
+
+    fs = 1.0e6
+    modes = ((3000.0, 0.02, 6.0), (7000.0, 0.06, 2.0))
+    width = 2e-4
+    t = np.arange(int(0.01 * fs)) / fs
+    pulse = lambda s: np.where(s < width, np.sin(math.pi * np.minimum(s, width) / width), 0.0)  # noqa: E731
+    x = pulse(t)
+
+    def rhs(s, q):
+        out = np.empty(4)
+        for k, (f_n, z, _) in enumerate(modes):
+            wn = 2 * math.pi * f_n
+            out[2 * k], out[2 * k + 1] = q[2 * k + 1], pulse(s) - 2 * z * wn * q[2 * k + 1] - wn * wn * q[2 * k]
+        return out
+
+    sol = solve_ivp(rhs, (0, t[-1]), np.zeros(4), t_eval=t, rtol=1e-10, atol=1e-16, max_step=width / 50)
+    ref = x + sum(g * 2 * z * 2 * math.pi * f_n * sol.y[2 * k + 1] for k, (f_n, z, g) in enumerate(modes))
+    y = sensors.transfer_path(x, fs, modes)
+    assert np.linalg.norm(y - ref) < 5e-4 * np.linalg.norm(ref - x)  # 4e-5 measured; 10 % off in one gain: 0.1
+    assert sensors.transfer_path(x, fs, ()) is x  # no mode: the signal itself
+
+
+def test_path_modes_shape_only_the_bearing_signal_and_off_is_the_same_bytes():
+    base = Scenario(bearing="6205-2RS", rpm=1800, fs=20000.0, duration=0.5, settle_time=0.05, fault="outer",
+                    defect_width=0.5e-3, defect_depth=0.2e-3, housing_mass=2.0, sensor_frequency=8000.0)
+    plain = simulate(base).channels["accel"]
+    # a mode with no gain acts nowhere: the same bytes as without it
+    off = simulate(base.replace(path_mode1_frequency=4000.0, path_mode2_frequency=6000.0)).channels["accel"]
+    assert off.tobytes() == plain.tobytes()
+    moded = simulate(base.replace(path_mode1_frequency=4000.0, path_mode1_damping=0.03, path_mode1_gain=5.0))
+    f, p = ssig.welch(moded.channels["accel"], fs=moded.fs, nperseg=2048)
+    _, p0 = ssig.welch(plain, fs=moded.fs, nperseg=2048)
+    gain = p / p0
+    k = np.argmin(abs(f - 4000.0))
+    mode = [(4000.0, 0.03, 5.0)]
+    assert gain[k] == pytest.approx(abs(_modal_sum([f[k]], mode)[0]) ** 2, rel=0.05)  # power ~ (1 + g)^2 = 36
+    assert np.argmax(gain) in range(k - 2, k + 3)
+    low = (f > 200) & (f < 1500)
+    assert np.median(gain[low]) == pytest.approx(float(np.median(abs(_modal_sum(f[low], mode)) ** 2)), abs=0.01)
+    # the rig background does not take the bearing's path: with no bearing signal, no change
+    quiet = base.replace(fault="healthy", accel_gain=0.0, background_rms=0.7)
+    bg = simulate(quiet).channels["accel"]
+    assert simulate(quiet.replace(path_mode1_frequency=4000.0, path_mode1_gain=5.0)).channels["accel"].tobytes() \
+        == bg.tobytes()
+
+
+def test_path_mode_needs_a_housing():
+    with pytest.raises(ParameterError, match="path_mode2_frequency"):
+        Scenario(path_mode2_frequency=3000.0, path_mode2_gain=1.0)

@@ -1,7 +1,8 @@
 """Measurement chain between the housing motion and the recorded accelerometer signal.
 
-    housing acceleration (from the ODE) x transmission gain + other rig components (shaft
-    harmonics, modulated coloured noise, tones, aperiodic impacts) -> structural/mounting resonance
+    housing acceleration (from the ODE) x transmission gain -> structural modes of the path from
+    the bearing to the sensor (:func:`transfer_path`) + other rig components (shaft harmonics,
+    modulated coloured noise, tones, aperiodic impacts) -> structural/mounting resonance
     (base-excited SDOF) -> + white sensor noise -> anti-alias FIR + decimation to fs -> ADC
 
 Each ball hitting a spall excites the resonance, which rings: the impulsive, band-limited
@@ -15,6 +16,7 @@ import numpy as np
 import scipy.signal as ssig
 
 from faultgen.core.signals import add_sine_tables
+from faultgen.parameters import PATH_MODES
 
 
 def sensor_resonance(a_base: np.ndarray, fs: float, f_n: float, zeta: float) -> np.ndarray:
@@ -39,6 +41,40 @@ def resonance_coefficients(f_n: float, zeta: float, fs: float):
     num = np.array([c0 + c1 * k, 2 * c0, c0 - c1 * k])
     den = np.array([k * k + c1 * k + c0, 2 * (c0 - k * k), k * k - c1 * k + c0])
     return num / den[0], den / den[0]
+
+
+def path_modes(sc) -> tuple:
+    """The Scenario's structural path modes that act, as ``((f_k [Hz], zeta_k, g_k), ...)``:
+    a mode acts when its frequency and its gain are > 0."""
+    modes = ((getattr(sc, f"path_mode{k}_frequency"), getattr(sc, f"path_mode{k}_damping"),
+              getattr(sc, f"path_mode{k}_gain")) for k in PATH_MODES)
+    return tuple(m for m in modes if m[0] > 0 and m[2] > 0)
+
+
+def path_mode_coefficients(f_n: float, zeta: float, fs: float):
+    """``(b, a)`` of one mode's band-pass R(s) = c1 s / (s^2 + c1 s + c0), c1 = 2 zeta w,
+    c0 = w^2, w = 2 pi f_n (unit gain at f_n, half-power width 2 zeta f_n), through the bilinear
+    transform pre-warped at f_n (the denominator of :func:`resonance_coefficients`)."""
+    w = 2 * math.pi * f_n
+    k = w / math.tan(math.pi * f_n / fs)
+    c1, c0 = 2 * zeta * w, w * w
+    num = np.array([c1 * k, 0.0, -c1 * k])
+    den = np.array([k * k + c1 * k + c0, 2 * (c0 - k * k), k * k - c1 * k + c0])
+    return num / den[0], den / den[0]
+
+
+def transfer_path(a: np.ndarray, fs: float, modes) -> np.ndarray:
+    """The bearing's vibration ``a`` [m/s^2] carried to the sensor through structural modes
+    (modal superposition): H(s) = 1 + sum_k g_k R_k(s), R_k of :func:`path_mode_coefficients`,
+    so |H(f_k)| ~ 1 + g_k at an isolated mode and H -> 1 far from every mode.  ``modes``:
+    ``((f_k, zeta_k, g_k), ...)``, each f_k below fs / 2; none returns ``a`` itself."""
+    out = a
+    for f_n, zeta, gain in modes:
+        if not 0 < f_n < fs / 2:
+            raise ValueError(f"path mode {f_n} Hz must lie below the internal Nyquist {fs / 2} Hz")
+        b, den = path_mode_coefficients(f_n, zeta, fs)
+        out = out + gain * ssig.lfilter(b, den, a)
+    return out
 
 
 def pink_noise(n: int, fs: float, rng: np.random.Generator, f_min: float = 1.0, slope: float = 1.0,
