@@ -357,6 +357,35 @@ def test_recipe_change_rule_decides_on_both_splits():
     assert d["gain_on_new"] == pytest.approx(0.012) and d["change_on_old"] == pytest.approx(-0.01)
 
 
+def test_recipe_change_intervals_are_paired_over_the_recordings():
+    """crosscheck.paired_intervals: the interval of the mean B - A difference over stratified
+    resamples of the recordings, the same resamples for both runs (paired), equal to the loop."""
+    from models.sim2real.crosscheck import balanced_accuracy, paired_intervals
+    from models.sim2real.scoring import bootstrap_indices
+
+    rng = np.random.default_rng(3)
+    truth = {s: rng.choice(["healthy", "outer", "inner"], 120) for s in "AB"}
+    models = ("logreg", "forest")
+
+    def noisy(y, flip):
+        p = y.copy()
+        k = rng.random(len(y)) < flip
+        p[k] = rng.choice(["healthy", "outer", "inner"], int(k.sum()))
+        return p
+    same = {(m, r, s): truth[s] if r == "A" else truth[s].copy() for m in models for r in "AB" for s in "AB"}
+    ci = paired_intervals(truth, same, models, n_boot=200)
+    assert ci == {"gain_on_new": (0.0, 0.0), "change_on_old": (0.0, 0.0)}  # identical runs: no spread
+    preds = {(m, r, s): noisy(truth[s], 0.6 if r == "A" else 0.2) for m in models for r in "AB" for s in "AB"}
+    ci = paired_intervals(truth, preds, models, n_boot=200)
+    y = truth["B"]
+    point = np.mean([balanced_accuracy(y, preds[(m, "B", "B")]) - balanced_accuracy(y, preds[(m, "A", "B")])
+                     for m in models])
+    lo, hi = ci["gain_on_new"]
+    assert 0.1 < lo < point < hi  # B is far better: the interval excludes 0 and holds the point
+    loop = [np.mean([balanced_accuracy(y[i], preds[(m, "B", "B")][i]) - balanced_accuracy(y[i], preds[(m, "A", "B")][i])
+                     for m in models]) for i in bootstrap_indices(y, 200)]
+    assert (lo, hi) == pytest.approx(tuple(np.quantile(loop, [0.025, 0.975])), abs=1e-12)
+
 def test_tracks_train_command_parses_and_builds_its_cnn():
     """The train step of make sim2real is a valid `faultgen train` command line, and its CNN
     settings (families input, five networks, no pre-whitening) build a model."""

@@ -9,6 +9,9 @@ the score is the per-recording balanced accuracy over all recordings and over th
 the statically visible spalls (``fault_visibility`` >= :data:`models.sim2real.tracks.MIN_VISIBILITY`).
 :func:`decide`: adopt iff, averaged over the models, B beats A by at least :data:`GAIN_NEW` on B's
 split and loses at most :data:`LOSS_OLD` on A's -- on both scores.  No real recording is read.
+Beside each mean difference, :func:`paired_intervals` gives its 95 % bootstrap interval over the
+test recordings (the same stratified resamples for both runs and every model): a difference
+inside an interval that spans zero is within the split's sampling noise.
 """
 from __future__ import annotations
 
@@ -20,17 +23,13 @@ import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
 
+from models.sim2real.scoring import N_BOOT, SEED, balanced_accuracy, bootstrap_indices, resampled_balanced_accuracy
+
 #: B must beat A on B's own test split by this much (mean over the models).
 GAIN_NEW = 0.01
 #: B may lose at most this much against A on A's test split (mean over the models).
 LOSS_OLD = 0.02
 MODELS = ("logreg", "forest", "gboost")
-
-
-def balanced_accuracy(y, p) -> float:
-    """Mean over the true classes present of the share predicted right."""
-    y, p = np.asarray(y), np.asarray(p)
-    return float(np.mean([np.mean(p[y == c] == c) for c in np.unique(y)]))
 
 
 def decide(scores: dict, models=MODELS, gain_new: float = GAIN_NEW, loss_old: float = LOSS_OLD) -> dict:
@@ -47,21 +46,49 @@ def _test_labels(data_dir) -> pd.DataFrame:
                       for f in files]).set_index("recording_id"), files
 
 
+def paired_intervals(truth: dict, predictions: dict, models=MODELS, n_boot: int = N_BOOT, seed: int = SEED,
+                     level: float = 0.95) -> dict:
+    """95 % bootstrap intervals of :func:`decide`'s two mean differences.
+
+    ``truth[split]``: the true classes of that test split's recordings; ``predictions[(model, run,
+    split)]``: the predicted classes, aligned.  Each split's recordings are resampled (stratified by
+    class, :func:`models.sim2real.scoring.bootstrap_indices`) and every run and model is scored on
+    the same resamples, so the interval is that of the paired difference.  Returns
+    ``{"gain_on_new": (low, high), "change_on_old": (low, high)}``."""
+    a = (1.0 - level) / 2.0
+    out = {}
+    for name, split in (("gain_on_new", "B"), ("change_on_old", "A")):
+        y = np.asarray(truth[split])
+        idx = bootstrap_indices(y, n_boot, seed)
+        diff = np.mean([resampled_balanced_accuracy(y, np.asarray(predictions[(m, "B", split)]), idx)
+                        - resampled_balanced_accuracy(y, np.asarray(predictions[(m, "A", split)]), idx)
+                        for m in models], axis=0)
+        lo, hi = np.quantile(diff, [a, 1.0 - a])
+        out[name] = (float(lo), float(hi))
+    return out
+
+
 def scores(run_a, run_b, data_a, data_b, models=MODELS) -> dict:
-    """``{"all": scores, "visible": scores}`` in :func:`decide`'s form."""
+    """``{"all": scores, "visible": scores}`` in :func:`decide`'s form, and under ``"intervals"``
+    the :func:`paired_intervals` of each."""
     from models.sim2real.tracks import MIN_VISIBILITY
     from models.train import predict
 
     out = {"all": {}, "visible": {}}
+    truth, preds = {"all": {}, "visible": {}}, {"all": {}, "visible": {}}
     for split, data in (("A", data_a), ("B", data_b)):
         labels, files = _test_labels(data)
-        keep = (labels.fault == "healthy") | (labels.fault_visibility >= MIN_VISIBILITY)
+        keep = ((labels.fault == "healthy") | (labels.fault_visibility >= MIN_VISIBILITY)).to_numpy()
+        truth["all"][split], truth["visible"][split] = labels.fault.to_numpy(), labels.fault.to_numpy()[keep]
         for m in models:
             for run, run_dir in (("A", run_a), ("B", run_b)):
                 pred = pd.concat([predict(f"{run_dir}/{m}", f) for f in files]).set_index("recording_id")
-                j = labels.join(pred["prediction"])
-                out["all"][(m, run, split)] = balanced_accuracy(j.fault, j.prediction)
-                out["visible"][(m, run, split)] = balanced_accuracy(j.fault[keep], j.prediction[keep])
+                p = labels.join(pred["prediction"]).prediction.to_numpy()
+                preds["all"][(m, run, split)], preds["visible"][(m, run, split)] = p, p[keep]
+    for kind in out:
+        for key, p in preds[kind].items():
+            out[kind][key] = balanced_accuracy(truth[kind][key[2]], p)
+    out["intervals"] = {kind: paired_intervals(truth[kind], preds[kind], models) for kind in preds}
     return out
 
 
@@ -73,12 +100,17 @@ def main(argv=None):
     a = p.parse_args(argv)
     models = tuple(a.models.split(","))
     s = scores(a.run_a, a.run_b, a.data_a, a.data_b, models)
+    intervals = s.pop("intervals")
     result = {}
     for kind, sc in s.items():
+        ci = intervals[kind]
         result[kind] = {"scores": {f"{m} {r} on {t}": round(v, 3) for (m, r, t), v in sc.items()},
-                        **decide(sc, models)}
-        print(f"{kind}: B - A on B's split {result[kind]['gain_on_new']:+.3f} (>= +{GAIN_NEW}), on A's "
-              f"{result[kind]['change_on_old']:+.3f} (>= -{LOSS_OLD}) -> {'adopt' if result[kind]['adopt'] else 'reject'}")
+                        **decide(sc, models), "intervals_95": {k: [round(x, 3) for x in v] for k, v in ci.items()}}
+        r = result[kind]
+        print(f"{kind}: B - A on B's split {r['gain_on_new']:+.3f} [{ci['gain_on_new'][0]:+.3f}, "
+              f"{ci['gain_on_new'][1]:+.3f}] (>= +{GAIN_NEW}), on A's {r['change_on_old']:+.3f} "
+              f"[{ci['change_on_old'][0]:+.3f}, {ci['change_on_old'][1]:+.3f}] (>= -{LOSS_OLD}) -> "
+              f"{'adopt' if r['adopt'] else 'reject'}")
     adopt = all(r["adopt"] for r in result.values())
     print("decision:", "adopt" if adopt else "reject")
     print(json.dumps(result, indent=1))

@@ -111,7 +111,7 @@ def _resampled_confusions(y, yhat, idx):
     return counts, np.searchsorted(labels, np.unique(y))
 
 
-def _batched_balanced_accuracy(y, yhat, idx) -> np.ndarray:
+def resampled_balanced_accuracy(y, yhat, idx) -> np.ndarray:
     """:func:`balanced_accuracy` of every resample ``idx[b]`` at once."""
     c, present = _resampled_confusions(y, yhat, idx)
     rec = c[:, present, present] / c[:, present, :].sum(axis=2)
@@ -130,7 +130,7 @@ def _batched_macro_f1(y, yhat, idx) -> np.ndarray:
 
 
 #: Vectorised versions of the :data:`METRICS` (the same numbers, every resample in one pass).
-_BATCHED = {balanced_accuracy: _batched_balanced_accuracy, macro_f1: _batched_macro_f1}
+_BATCHED = {balanced_accuracy: resampled_balanced_accuracy, macro_f1: _batched_macro_f1}
 
 
 def confusion(y, yhat, n_classes: int) -> list[list[int]]:
