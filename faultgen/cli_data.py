@@ -26,6 +26,11 @@ def load_recipe(path):
     return Recipe.load(p)
 
 
+#: ``faultgen generate``'s exit status when the dataset is complete but smaller: some draws failed to
+#: simulate and are listed under ``failed`` in its manifest.
+GENERATE_SMALLER = 1
+
+
 def cmd_generate(a):
     from faultgen.dataset.generate import generate, summary
 
@@ -36,7 +41,7 @@ def cmd_generate(a):
     if manifest.get("failed"):
         print(f"faultgen generate: {len(manifest['failed'])} recording(s) failed to simulate; the dataset in "
               f"{a.out} is complete but smaller (see 'failed' in manifest.json)", file=sys.stderr)
-        return 1
+        return GENERATE_SMALLER
     return 0
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -333,6 +334,49 @@ def test_tracks_reuse_a_dataset_only_from_this_code(tmp_path):
     os.utime(recipe, (t + 10, t + 10))  # recipe edited after the dataset
     assert _dataset_stale(man, recipe)
 
+
+FAKE_FAULTGEN = """
+import json, sys
+from pathlib import Path
+from faultgen.dataset.generate import build_fingerprint
+from faultgen.dataset.recipe import Recipe
+args = sys.argv[1:]
+if args[0] == "generate":
+    out = Path(args[args.index("--out") + 1])
+    out.mkdir(parents=True, exist_ok=True)
+    mode = (out.parent / "mode").read_text()
+    if mode != "crash":
+        m = {"build_fingerprint": build_fingerprint(Recipe.load(args[1])) if mode == "smaller" else "0" * 16,
+             "failed": [{"recording_index": 7}]}
+        (out / "manifest.json").write_text(json.dumps(m))
+    sys.exit(1)
+"""
+
+
+def test_tracks_go_on_with_a_complete_but_smaller_dataset(tmp_path):
+    """make sim2real accepts `faultgen generate`'s exit status 1 only with the finished manifest of
+    this code and recipe listing the draws that failed, and stops on a crash (no manifest) or a
+    manifest of other code."""
+    import subprocess
+
+    from models.sim2real.tracks import Runner, _task
+
+    root = Path(__file__).resolve().parents[1]
+    recipe = tmp_path / "r.toml"
+    recipe.write_bytes((root / "datasets" / "sim2real.toml").read_bytes())
+    (tmp_path / "fake.py").write_text(FAKE_FAULTGEN)
+    logs = []
+    run = Runner([sys.executable, str(tmp_path / "fake.py")], log=logs.append)
+    (tmp_path / "mode").write_text("smaller")
+    _task(run, "zero_shot", "binary", recipe, tmp_path / "out", tmp_path / "real", 1, tmp_path)
+    assert [st["step"] for st in run.steps] == ["zero_shot/binary generate", "zero_shot/binary train",
+                                                  "zero_shot/binary evaluate"]
+    assert any("1 draw(s) failed to simulate" in line for line in logs)
+    for mode in ("crash", "other code"):
+        (tmp_path / "mode").write_text(mode)
+        (tmp_path / "r" / "manifest.json").unlink(missing_ok=True)
+        with pytest.raises(subprocess.CalledProcessError):
+            _task(run, "zero_shot", "binary", recipe, tmp_path / "out", tmp_path / "real", 1, tmp_path)
 
 def test_recipe_change_rule_decides_on_both_splits():
     """models.sim2real.crosscheck.decide: adopt iff B gains >= 0.01 on its own split and loses

@@ -34,6 +34,8 @@ import sys
 import time
 from pathlib import Path
 
+from faultgen.cli_data import GENERATE_SMALLER
+
 from .evaluate import METRICS_FILE
 from .report import ci
 
@@ -89,15 +91,18 @@ class Runner:
     def __init__(self, fg: list[str], log=print):
         self.fg, self.log, self.steps = fg, log, []
 
-    def __call__(self, label: str, *args) -> float:
+    def __call__(self, label: str, *args, accept=(0,)) -> int:
+        """Run one ``faultgen`` step; its exit status, which must be one of ``accept``."""
         cmd = [*self.fg, *map(str, args)]
         self.log(f"[sim2real] {label}: {' '.join(shlex.quote(c) for c in cmd)}")
         t0 = time.perf_counter()
-        subprocess.run(cmd, check=True)
+        rc = subprocess.run(cmd).returncode
+        if rc not in accept:
+            raise subprocess.CalledProcessError(rc, cmd)
         dt = time.perf_counter() - t0
         self.steps.append({"step": label, "wall_s": round(dt, 1)})
         self.log(f"[sim2real] {label}: {dt:.0f} s")
-        return dt
+        return rc
 
 
 def _stale(target: Path, *sources: Path) -> bool:
@@ -122,6 +127,17 @@ def _dataset_stale(manifest: Path, recipe: Path, *deps: Path) -> bool:
         return True
 
 
+def _failed_draws(manifest: Path, recipe: Path, *deps: Path) -> int:
+    """Draws listed as failed to simulate in the finished dataset this code wrote for this recipe
+    (``faultgen generate``'s "complete but smaller", exit status :data:`GENERATE_SMALLER`; the
+    manifest is written last); 0 when there is no such manifest."""
+    from faultgen.io.parquet import read_json
+
+    if _dataset_stale(manifest, recipe, *deps):
+        return 0
+    return len(read_json(manifest).get("failed") or [])
+
+
 def train_args(dataset, run_dir) -> list:
     """The ``faultgen train`` arguments of both tracks for ``dataset`` into ``run_dir``."""
     return ["train", "--data", dataset, "--model", "all", "--cnn-input", CNN_INPUT, "--cnn-networks", CNN_NETWORKS,
@@ -140,7 +156,15 @@ def _task(run: Runner, track, task, recipe: Path, out: Path, realdata: Path, job
           deps=()) -> dict:
     ds = datasets / recipe.stem  # the derived recipe of the calibrated track is <stem>_calibrated.toml
     if _dataset_stale(ds / "manifest.json", recipe, *deps):
-        run(f"{track}/{task} generate", "generate", recipe, "--out", ds, "--jobs", jobs, "--overwrite", "--quiet")
+        label = f"{track}/{task} generate"
+        rc = run(label, "generate", recipe, "--out", ds, "--jobs", jobs, "--overwrite", "--quiet",
+                 accept=(0, GENERATE_SMALLER))
+        if rc:  # a draw that diverged is listed in the manifest; the dataset is usable, else stop here
+            failed = _failed_draws(ds / "manifest.json", recipe, *deps)
+            if not failed:
+                raise subprocess.CalledProcessError(rc, f"faultgen generate {recipe}")
+            run.log(f"[sim2real] {label}: {failed} draw(s) failed to simulate (listed under 'failed' in "
+                    f"{ds / 'manifest.json'}); going on with the smaller dataset")
     rdir = out / track / task
     run(f"{track}/{task} train", *train_args(ds, rdir))
     run(f"{track}/{task} evaluate", *evaluate_args(task, rdir, realdata, ds))
