@@ -35,12 +35,19 @@ def resonance_coefficients(f_n: float, zeta: float, fs: float):
     with b1 = a1 = 2 zeta w, b0 = a0 = w^2, w = 2 pi f_n, through the bilinear transform
     s = K (1 - z^-1) / (1 + z^-1) pre-warped at f_n (K = w / tan(pi f_n / fs) replaces 2 fs), in
     closed form (what scipy.signal.bilinear computes for a second-order section, ~200x faster)."""
+    k, c1, c0, den = _prewarped_section(f_n, zeta, fs)
+    num = np.array([c0 + c1 * k, 2 * c0, c0 - c1 * k])
+    return num / den[0], den / den[0]
+
+
+def _prewarped_section(f_n: float, zeta: float, fs: float):
+    """``(K, c1, c0, den)`` of a second-order section with poles s^2 + c1 s + c0 (c1 = 2 zeta w,
+    c0 = w^2, w = 2 pi f_n) through s = K (1 - z^-1) / (1 + z^-1), K = w / tan(pi f_n / fs):
+    den = [K^2 + c1 K + c0, 2 (c0 - K^2), K^2 - c1 K + c0] (not normalised)."""
     w = 2 * math.pi * f_n
     k = w / math.tan(math.pi * f_n / fs)
     c1, c0 = 2 * zeta * w, w * w
-    num = np.array([c0 + c1 * k, 2 * c0, c0 - c1 * k])
-    den = np.array([k * k + c1 * k + c0, 2 * (c0 - k * k), k * k - c1 * k + c0])
-    return num / den[0], den / den[0]
+    return k, c1, c0, np.array([k * k + c1 * k + c0, 2 * (c0 - k * k), k * k - c1 * k + c0])
 
 
 def path_modes(sc) -> tuple:
@@ -54,12 +61,9 @@ def path_modes(sc) -> tuple:
 def path_mode_coefficients(f_n: float, zeta: float, fs: float):
     """``(b, a)`` of one mode's band-pass R(s) = c1 s / (s^2 + c1 s + c0), c1 = 2 zeta w,
     c0 = w^2, w = 2 pi f_n (unit gain at f_n, half-power width 2 zeta f_n), through the bilinear
-    transform pre-warped at f_n (the denominator of :func:`resonance_coefficients`)."""
-    w = 2 * math.pi * f_n
-    k = w / math.tan(math.pi * f_n / fs)
-    c1, c0 = 2 * zeta * w, w * w
+    transform pre-warped at f_n (the poles of :func:`resonance_coefficients`)."""
+    k, c1, _, den = _prewarped_section(f_n, zeta, fs)
     num = np.array([c1 * k, 0.0, -c1 * k])
-    den = np.array([k * k + c1 * k + c0, 2 * (c0 - k * k), k * k - c1 * k + c0])
     return num / den[0], den / den[0]
 
 
