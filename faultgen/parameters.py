@@ -39,6 +39,8 @@ KIND_SIZE_PARAMETERS = {"outer": ("defect_width", "defect_depth"),
 #: Structural modes of the path from the test bearing to the sensor: Scenario fields
 #: ``path_mode<k>_frequency`` / ``_damping`` / ``_gain`` for each k (faultgen.physics.sensors.transfer_path).
 PATH_MODES = (1, 2)
+#: Resonance frequencies of the accelerometer chain: each one > 0 needs a housing (the sensor sits on it).
+CHAIN_FREQUENCIES = ("sensor_frequency", *(f"path_mode{k}_frequency" for k in PATH_MODES))
 
 
 def fault_names(kinds=FAULT_KINDS) -> tuple[str, ...]:

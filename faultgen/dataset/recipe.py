@@ -27,7 +27,7 @@ import numpy as np
 
 from faultgen.physics.bearing import get_bearing
 from faultgen.errors import ParameterError
-from faultgen.parameters import FAULT_KINDS, HEALTHY, PARAMETERS, PATH_MODES, RECIPE_KEYS, fault_names, from_key_value
+from faultgen.parameters import CHAIN_FREQUENCIES, FAULT_KINDS, HEALTHY, PARAMETERS, RECIPE_KEYS, fault_names, from_key_value
 from faultgen.physics.scenario import Scenario
 
 SPLITS = ("train", "validation", "test")
@@ -125,7 +125,7 @@ class Recipe:
         if "accel" in self.dataset["channels"] and not (_lower(self.parameters.get("housing_mass")) or 0) > 0:
             raise ParameterError("parameters.housing_mass", self.parameters.get("housing_mass"),
                                  "must be > 0 for every recording when dataset.channels has 'accel'")
-        for key in ("sensor_frequency", *(f"path_mode{k}_frequency" for k in PATH_MODES)):
+        for key in CHAIN_FREQUENCIES:
             if (_upper(self.parameters.get(key)) or 0) > 0 and not (_lower(self.parameters.get("housing_mass")) or 0) > 0:
                 raise ParameterError(f"parameters.{key}", self.parameters.get(key),
                                      "needs housing_mass > 0 for every recording (the sensor sits on the housing)")

@@ -657,7 +657,8 @@ def simulate(sc: Scenario, recording_id: str | None = None, channels=None):
 
     sysa = build_system(sc)
     # the internal grid must resolve the sensor resonance and the path modes: at least 3 samples per period
-    f_top = max([sc.sensor_frequency] + [m[0] for m in sensors.path_modes(sc)])
+    modes = sensors.path_modes(sc)
+    f_top = max([sc.sensor_frequency] + [m[0] for m in modes])
     q = max(OVERSAMPLE, math.ceil(3.0 * f_top / sc.fs)) if f_top > 0 else OVERSAMPLE
     fs_int = q * sc.fs
     outputs = None
@@ -677,7 +678,7 @@ def simulate(sc: Scenario, recording_id: str | None = None, channels=None):
             rng.standard_normal(n_dec)  # keep the noise of the following channels
     if "yh" in raw.names and (channels is None or "accel" in channels):
         a = raw.acc[raw.names.index("yh")]
-        a = sensors.transfer_path(sc.accel_gain * (a - a.mean()), fs_int, sensors.path_modes(sc))
+        a = sensors.transfer_path(sc.accel_gain * (a - a.mean()), fs_int, modes)
         rng_m = np.random.default_rng(np.random.SeedSequence([sc.seed, 0xACC]))
         # the other rig components shake the same structure: they pass the mounting resonance too
         ff = sc.test_bearing().frequency_factors()  # the monitored bearing's lines: a fault elsewhere avoids them

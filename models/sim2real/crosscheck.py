@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
 
-from models.sim2real.scoring import N_BOOT, SEED, balanced_accuracy, bootstrap_indices, resampled_balanced_accuracy
+from models.sim2real.scoring import LEVEL, N_BOOT, SEED, balanced_accuracy, bootstrap_indices, resampled_balanced_accuracy
 
 #: B must beat A on B's own test split by this much (mean over the models).
 GAIN_NEW = 0.01
@@ -47,7 +47,7 @@ def _test_labels(data_dir) -> pd.DataFrame:
 
 
 def paired_intervals(truth: dict, predictions: dict, models=MODELS, n_boot: int = N_BOOT, seed: int = SEED,
-                     level: float = 0.95) -> dict:
+                     level: float = LEVEL) -> dict:
     """95 % bootstrap intervals of :func:`decide`'s two mean differences.
 
     ``truth[split]``: the true classes of that test split's recordings; ``predictions[(model, run,
