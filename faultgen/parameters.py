@@ -39,8 +39,9 @@ KIND_SIZE_PARAMETERS = {"outer": ("defect_width", "defect_depth"),
 #: Structural modes of the path from the test bearing to the sensor: Scenario fields
 #: ``path_mode<k>_frequency`` / ``_damping`` / ``_gain`` for each k (faultgen.physics.sensors.transfer_path).
 PATH_MODES = (1, 2)
-#: Resonance frequencies of the accelerometer chain: each one > 0 needs a housing (the sensor sits on it).
-CHAIN_FREQUENCIES = ("sensor_frequency", *(f"path_mode{k}_frequency" for k in PATH_MODES))
+#: Fields of the accelerometer chain (its resonances, the recorded background): each one > 0 needs
+#: a housing (the sensor sits on it).
+HOUSING_FIELDS = ("sensor_frequency", *(f"path_mode{k}_frequency" for k in PATH_MODES), "recorded_background_gain")
 
 
 def fault_names(kinds=FAULT_KINDS) -> tuple[str, ...]:
@@ -289,6 +290,16 @@ PARAMETERS: dict[str, Parameter] = {p.name: p for p in [
         P(f"path_mode{k}_gain", "measurement", "float", 0.0,
           f"peak gain of path mode {k}: the path carries its frequency ~ (1 + gain) x (0 = no mode)",
           low=0.0, high=1e3))),
+    # -- a recorded healthy signal of the target machine as rig background (sensors.recorded_segment)
+    # The simulated bearing's vibration (through the chain) is added to a segment of a healthy
+    # recording of the machine instead of the synthetic rig background and sensor noise, which the
+    # recording already holds (the recipe's [dataset] background_recording names it).
+    P("recorded_background_gain", "measurement", "float", 0.0,
+      "gain on a segment of the recipe's recorded healthy signal, used in place of the synthetic rig "
+      "background and sensor noise (0 = synthetic background)", low=0.0, high=1e3),
+    P("recorded_background_offset", "measurement", "float", 0.0,
+      "start of that segment, as a fraction of the recorded span's free room (span - duration)",
+      low=0.0, high=1.0),
 ]}
 del P
 

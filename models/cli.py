@@ -178,5 +178,8 @@ def register(sub):
                    help="training dataset: a synthetic healthy/outer test row for the envelope-spectrum plot")
     s.add_argument("--out", default=None, metavar="DIR", help="output folder (default RUN/real_eval)")
     s.add_argument("--quiet", action="store_true", help="no progress output on stderr")
+    s.add_argument("--score-part", action="append", default=None, metavar="RECORDING_ID=START,STOP",
+                   help="score only that part of a record, fractions (repeatable): the rest trained the models, "
+                        "e.g. cwru-97-DE=0.5,1 when the first half was a calibration's recorded background")
     _refine_speed_option(s)
     s.set_defaults(func=_sim2real_eval)

@@ -455,3 +455,65 @@ def test_tracks_evaluate_command_parses_and_refines_the_speed_per_task():
     two = p.parse_args([str(v) for v in evaluate_args("binary", "runs/x/binary", "real", "datasets/sim2real")])
     assert four.refine_speed == REFINE_SPEED["4class"] == 0.05 and two.refine_speed is None
     assert four.out == str(Path("runs/x/4class") / "real_eval") and four.quiet
+
+
+def test_score_part_scores_only_the_held_out_part(sim_run, fake_real, evaluated, tmp_path, capsys):
+    """--score-part cwru-97-DE=0.5,1: 97 is scored on its second half only (the first half was a
+    calibration's recorded background), every other record whole; a bad item is one line, exit 2."""
+    from models.sim2real.evaluate import parse_score_part, scored_parts
+
+    _, full = evaluated
+    m = evaluate_real(sim_run, fake_real, out_dir=tmp_path / "part", expert=False,
+                      score_part={"cwru-97-DE": (0.5, 1.0)})
+    dur = {r["recording_id"]: r["duration_s"] for r in m["recordings"]}
+    dur_full = {r["recording_id"]: r["duration_s"] for r in full["recordings"]}
+    assert dur["cwru-97-DE"] == pytest.approx(dur_full["cwru-97-DE"] / 2, abs=1e-3)
+    assert all(dur[k] == dur_full[k] for k in dur if k != "cwru-97-DE")
+    assert m["preprocessing"]["score_part"] == {"cwru-97-DE": [0.5, 1.0]}
+    rows = import_realdata(fake_real)
+    x = np.asarray(next(r for r in rows if r["recording_id"] == "cwru-97-DE")["accel"])
+    part = next(r for r in scored_parts(rows, {"cwru-97-DE": (0.5, 1.0)}) if r["recording_id"] == "cwru-97-DE")
+    np.testing.assert_array_equal(part["accel"], x[x.size // 2:])
+    assert parse_score_part(["cwru-97-DE=0.5,1"]) == {"cwru-97-DE": (0.5, 1.0)}
+    for bad in ("cwru-97-DE", "cwru-97-DE=0.5", "nope=0.5,1", "cwru-97-DE=0.7,0.2"):
+        capsys.readouterr()
+        rc = faultgen_main(["sim2real-eval", "--run", str(sim_run), "--realdata", str(fake_real),
+                            "--out", str(tmp_path / "bad"), "--quiet", "--score-part", bad])
+        err = capsys.readouterr().err.strip()
+        assert rc == 2 and len(err.splitlines()) == 1 and "score_part" in err, (bad, err)
+    assert not (tmp_path / "bad").exists()
+
+
+def test_tracks_calibrate_with_the_recorded_background_and_score_the_rest(tmp_path):
+    """With a recorded-background share the calibrated track's calibrate step draws it from
+    BACKGROUND_SPAN of 97 and its evaluate step scores 97 on the rest; a re-run that writes the same rig keeps its file
+    (and time), so the datasets built on it stay current."""
+    import os
+
+    from faultgen.cli import build_parser
+    from models.sim2real.tracks import BACKGROUND_SHARE, BACKGROUND_SPAN, _calibrate, calibrate_args, evaluate_args
+
+    p = build_parser()
+    c = p.parse_args([str(v) for v in calibrate_args("runs/s/97.parquet", "runs/s/rig.toml", share=0.5)])
+    assert (c.background_share, c.background_span) == (0.5, BACKGROUND_SPAN)
+    e = p.parse_args([str(v) for v in evaluate_args("binary", "runs/x/binary", "real", "d", held_out="cwru-97-DE",
+                                                    share=0.5)])
+    assert e.score_part == [f"cwru-97-DE={BACKGROUND_SPAN[1]},1"]
+    assert p.parse_args([str(v) for v in evaluate_args("binary", "runs/x/binary", "real", "d")]).score_part is None
+    # as shipped (BACKGROUND_SHARE): the calibrate and evaluate steps agree on whether 97 is held out
+    c = p.parse_args([str(v) for v in calibrate_args("runs/s/97.parquet", "runs/s/rig.toml")])
+    e = p.parse_args([str(v) for v in evaluate_args("binary", "runs/x/binary", "real", "d", held_out="cwru-97-DE")])
+    assert c.background_share == BACKGROUND_SHARE and (e.score_part is not None) == (BACKGROUND_SHARE > 0)
+
+    texts = iter(["rig A\n", "rig A\n", "rig B\n"])
+
+    def run(label, *args):
+        Path(args[-1]).write_text(next(texts))
+
+    rig = tmp_path / "rig.toml"
+    _calibrate(run, tmp_path / "97.parquet", rig)
+    os.utime(rig, (1_000_000, 1_000_000))
+    _calibrate(run, tmp_path / "97.parquet", rig)
+    assert rig.stat().st_mtime == 1_000_000 and rig.read_text() == "rig A\n"
+    _calibrate(run, tmp_path / "97.parquet", rig)
+    assert rig.read_text() == "rig B\n" and not list(tmp_path.glob("*.new"))

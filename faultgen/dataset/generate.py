@@ -145,7 +145,7 @@ def simulate_recording(recipe: Recipe, i: int, fault: str, split: str, rtol: flo
     if rtol is not None:
         sc = replace(sc, rtol=rtol)
     rid = f"{recipe.dataset['name']}-{i:06d}"
-    rec = simulate(sc, recording_id=rid, channels=recipe.dataset["channels"])
+    rec = simulate(sc, recording_id=rid, channels=recipe.dataset["channels"], background=recipe.background())
     row = rec.to_row()
     for c in ("x", "y", "ax", "ay", "accel"):
         if c not in recipe.dataset["channels"]:

@@ -16,9 +16,11 @@ recording is a pure function of (recipe, i): the same whatever the number of wor
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
+import os
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,7 +29,7 @@ import numpy as np
 
 from faultgen.physics.bearing import get_bearing
 from faultgen.errors import ParameterError
-from faultgen.parameters import CHAIN_FREQUENCIES, FAULT_KINDS, HEALTHY, PARAMETERS, RECIPE_KEYS, fault_names, from_key_value
+from faultgen.parameters import HOUSING_FIELDS, FAULT_KINDS, HEALTHY, PARAMETERS, RECIPE_KEYS, fault_names, from_key_value
 from faultgen.physics.scenario import Scenario
 
 SPLITS = ("train", "validation", "test")
@@ -52,6 +54,15 @@ DATASET_KEYS = {
     "channels": (list, ["x", "y", "ax", "ay"], None, None, "signal channels to store"),
     "splits": (dict, {"train": 0.7, "validation": 0.15, "test": 0.15}, None, None, "split fractions"),
     "rtol": (float, 1e-6, None, None, ""),
+}
+
+#: Optional [dataset] keys: absent from a recipe that does not give them (so its fingerprint is unchanged).
+OPTIONAL_DATASET_KEYS = {
+    "background_recording": (str, "path of a one-row Parquet of a HEALTHY recording of the target machine "
+                                  "(faultgen import), relative to the recipe: recordings with "
+                                  "recorded_background_gain > 0 take segments of it as rig background"),
+    "background_span": (list, "[start, stop] fractions of that recording the segments come from "
+                              "(default [0, 1]; keep the rest for testing)"),
 }
 
 DEFAULT_PARAMETERS = {k: PARAMETERS[k].default for k in ("bearing", "rpm")}  # always drawn
@@ -91,7 +102,7 @@ class Recipe:
             raise ParameterError("recipe", str(path), f"must be a readable file ({e.strerror})") from None
         except tomllib.TOMLDecodeError as e:
             raise ParameterError("recipe", str(path), f"must be valid TOML ({e})") from None
-        return cls.from_dict(_with_calibration(d, path), str(path))
+        return cls.from_dict(_with_background_path(_with_calibration(d, path), path), str(path))
 
     def with_overrides(self, recordings=None, duration=None, seed=None) -> "Recipe":
         ds = self.to_dict()["dataset"]
@@ -108,7 +119,18 @@ class Recipe:
         return {"dataset": ds, "parameters": self.parameters}
 
     def fingerprint(self) -> str:
-        return hashlib.sha256(json.dumps(self.to_dict(), sort_keys=True).encode()).hexdigest()[:16]
+        """Digest of the validated recipe (and of the recorded background's bytes, when it has one)."""
+        d = self.to_dict()
+        if "background_recording" in self.dataset:
+            d = {**d, "background_sha256": _file_sha256(self.dataset["background_recording"])}
+        return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+
+    def background(self):
+        """``(values [m/s^2], fs [Hz])`` of the recorded background's span, or None without one."""
+        if "background_recording" not in self.dataset:
+            return None
+        lo, hi = self.dataset.get("background_span", [0.0, 1.0])
+        return _background_span(self.dataset["background_recording"], float(lo), float(hi))
 
     def check_physics(self):
         """Impossible combinations are errors before any work: e.g. a spall wider than the ball spacing."""
@@ -125,10 +147,11 @@ class Recipe:
         if "accel" in self.dataset["channels"] and not (_lower(self.parameters.get("housing_mass")) or 0) > 0:
             raise ParameterError("parameters.housing_mass", self.parameters.get("housing_mass"),
                                  "must be > 0 for every recording when dataset.channels has 'accel'")
-        for key in CHAIN_FREQUENCIES:
+        for key in HOUSING_FIELDS:
             if (_upper(self.parameters.get(key)) or 0) > 0 and not (_lower(self.parameters.get("housing_mass")) or 0) > 0:
                 raise ParameterError(f"parameters.{key}", self.parameters.get(key),
                                      "needs housing_mass > 0 for every recording (the sensor sits on the housing)")
+        self._check_background()
         rmax = _upper(self.parameters.get("rpm"))
         for name in bearings:
             bpfo5 = 5 * get_bearing(name).frequency_factors()["bpfo"] * rmax / 60
@@ -137,6 +160,21 @@ class Recipe:
         if self.dataset["duration"] * fs < self.dataset["window"]:
             raise ParameterError("dataset.window", self.dataset["window"],
                                  f"must fit in one recording: <= duration x fs = {int(self.dataset['duration'] * fs)}")
+
+    def _check_background(self):
+        """A recorded background is drawn only with a healthy recording that covers every recording."""
+        gain = self.parameters.get("recorded_background_gain")
+        if (_upper(gain) or 0) > 0 and "background_recording" not in self.dataset:
+            raise ParameterError("parameters.recorded_background_gain", gain,
+                                 "needs [dataset] background_recording (a healthy recording of the machine)")
+        if "background_recording" not in self.dataset:
+            return
+        values, fs_rec = self.background()
+        need = self.dataset["duration"] + BACKGROUND_MARGIN_S
+        if values.size / fs_rec < need:
+            raise ParameterError("dataset.background_span", self.dataset.get("background_span", [0.0, 1.0]),
+                                 f"must hold at least duration + {BACKGROUND_MARGIN_S} s = {need:.3f} s of the "
+                                 f"recording (it holds {values.size / fs_rec:.3f} s)")
 
     # -- sampling -----------------------------------------------------------------------------
     @property
@@ -219,6 +257,57 @@ class Recipe:
         return Scenario(**kw), {k: v for k, v in drawn.items() if v is not None}
 
 
+#: Recorded background beyond a recording's duration that a span must hold: the resampling margins
+#: of :func:`faultgen.physics.sensors.recorded_segment` (64 x down samples at each end, <= 0.05 s for
+#: the rates of the parameter table's fs range).
+BACKGROUND_MARGIN_S = 0.1
+
+
+@functools.lru_cache(maxsize=8)
+def _stat_sha256(path: str, mtime_ns: int, size: int) -> str:
+    from faultgen.io.parquet import sha256_file
+
+    return sha256_file(path)
+
+
+def _file_sha256(path: str) -> str:
+    st = os.stat(path)
+    return _stat_sha256(path, st.st_mtime_ns, st.st_size)
+
+
+@functools.lru_cache(maxsize=8)
+def _healthy_signal(path: str, mtime_ns: int, size: int):
+    from faultgen.realdata.calibrate import load_healthy
+
+    try:
+        row = load_healthy(path)
+    except ParameterError as e:
+        raise ParameterError("dataset.background_recording", path, f"{e.field} {e.allowed}") from None
+    fs = row.get("fs")
+    if isinstance(fs, bool) or not isinstance(fs, (int, float)) or not fs > 0:
+        raise ParameterError("dataset.background_recording", path, "must be a row with a sampling rate fs > 0")
+    values = np.asarray(row["accel"], dtype=np.float64)
+    values.setflags(write=False)
+    return values, float(fs)
+
+
+def _background_span(path: str, lo: float, hi: float):
+    st = os.stat(path)
+    values, fs = _healthy_signal(path, st.st_mtime_ns, st.st_size)
+    return values[int(lo * values.size):int(hi * values.size)], fs
+
+
+def _with_background_path(d: dict, path: Path) -> dict:
+    """``[dataset] background_recording`` relative to the recipe -> an absolute path (so that a worker
+    finds it from the validated dict)."""
+    ds = d.get("dataset")
+    if not isinstance(ds, dict) or not isinstance(ds.get("background_recording"), str):
+        return d
+    ref = ds["background_recording"]
+    full = Path(ref) if Path(ref).is_absolute() else path.parent / ref
+    return {**d, "dataset": {**ds, "background_recording": str(full.resolve())}}
+
+
 def _with_calibration(d: dict, path: Path) -> dict:
     """``[dataset] calibration = "rig.toml"`` (relative to the recipe): the fragment's ``[parameters]``
     (written by ``faultgen calibrate``) override the recipe's.  The key itself is consumed here, so
@@ -245,6 +334,13 @@ def _with_calibration(d: dict, path: Path) -> dict:
     params = d.get("parameters", {})
     if not isinstance(params, dict):
         raise ParameterError("parameters", params, "must be a table")
+    cal = frag.get("calibration", {})
+    for key in OPTIONAL_DATASET_KEYS:  # a calibration may name the healthy recording (relative to itself)
+        if isinstance(cal, dict) and key in cal:
+            if key in ds:
+                raise ParameterError(f"dataset.{key}", ds[key], f"is given by the calibration {ref} too: give it once")
+            ds[key] = cal[key]
+    ds = _with_background_path({"dataset": ds}, cpath)["dataset"]
     return {**d, "dataset": ds, "parameters": {**params, **frag["parameters"]}}
 
 
@@ -263,8 +359,9 @@ def _validate_dataset(d: dict) -> dict:
         raise ParameterError("dataset", d, "must be a table")
     out = {}
     for k in d:
-        if k not in DATASET_KEYS:
-            raise ParameterError(f"dataset.{k}", d[k], f"unknown key; allowed: {', '.join(DATASET_KEYS)}")
+        if k not in DATASET_KEYS and k not in OPTIONAL_DATASET_KEYS:
+            raise ParameterError(f"dataset.{k}", d[k],
+                                 f"unknown key; allowed: {', '.join([*DATASET_KEYS, *OPTIONAL_DATASET_KEYS])}")
     for k, (t, default, lo, hi, _) in DATASET_KEYS.items():
         v = _check_type(f"dataset.{k}", d.get(k, default), t)
         if k in _FROM_TABLE:
@@ -284,6 +381,20 @@ def _validate_dataset(d: dict) -> dict:
     if abs(sum(sp.values()) - 1.0) > 1e-9 or sp["train"] <= 0:
         raise ParameterError("dataset.splits", sp, "fractions must sum to 1 with train > 0")
     out["splits"] = {k: float(sp[k]) for k in SPLITS}
+    if "background_recording" in d:
+        ref = _check_type("dataset.background_recording", d["background_recording"], str)
+        if not Path(ref).is_file():
+            raise ParameterError("dataset.background_recording", ref, "must be an existing Parquet file (faultgen import ...)")
+        out["background_recording"] = ref
+    if "background_span" in d:
+        span = d["background_span"]
+        if "background_recording" not in d:
+            raise ParameterError("dataset.background_span", span, "needs dataset.background_recording")
+        if (not isinstance(span, list) or len(span) != 2
+                or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in span)
+                or not 0.0 <= span[0] < span[1] <= 1.0):
+            raise ParameterError("dataset.background_span", span, "must be [start, stop] with 0 <= start < stop <= 1")
+        out["background_span"] = [float(v) for v in span]
     return out
 
 

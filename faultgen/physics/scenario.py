@@ -9,7 +9,7 @@ from dataclasses import asdict, field, fields, make_dataclass, replace
 
 from faultgen.physics.bearing import Bearing, get_bearing
 from faultgen.errors import ParameterError
-from faultgen.parameters import CHAIN_FREQUENCIES, PARAMETERS, SCENARIO_PARAMETERS, check
+from faultgen.parameters import HOUSING_FIELDS, PARAMETERS, SCENARIO_PARAMETERS, check
 
 #: Defect centre at the bottom of the outer race (angles from +x, counter-clockwise; y is up):
 #: gravity loads the bottom, so this is the load zone ("@6" in CWRU's notation).
@@ -36,7 +36,7 @@ class _ScenarioMethods:
             raise ParameterError("fs", self.fs, f"must be <= 1/dt = {1.0 / self.dt:g} Hz (one RK4 step per sample at most)")
         if self.duration * self.fs < 16:
             raise ParameterError("duration", self.duration, f"must hold at least 16 samples at fs = {self.fs:g} Hz")
-        for name in CHAIN_FREQUENCIES:
+        for name in HOUSING_FIELDS:
             if getattr(self, name) > 0 and self.housing_mass == 0:
                 raise ParameterError(name, getattr(self, name),
                                      "needs a housing (housing_mass > 0): the sensor sits on the housing")

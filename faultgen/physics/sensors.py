@@ -349,3 +349,38 @@ def quantize(x: np.ndarray, bits: int, headroom: float = 1.25) -> np.ndarray:
     fsr = headroom * float(np.max(np.abs(x))) or 1.0
     q = 2 * fsr / 2 ** bits
     return np.round(x / q) * q
+
+
+#: Samples of the recorded signal taken beyond each end of a segment before resampling (per unit of
+#: the down factor), so that the resampling filter's edge transients fall outside the kept samples.
+SEGMENT_MARGIN = 64
+
+
+def recorded_segment(values: np.ndarray, fs_recorded: float, n: int, fs: float, offset: float) -> np.ndarray:
+    """``n`` samples at ``fs`` [Hz] of a recorded signal ``values`` (at ``fs_recorded``), its mean
+    removed.  The segment starts ``offset`` x the free room (the recording less the segment and the
+    resampling margins) into the recording; it is resampled by a polyphase Kaiser FIR
+    (``scipy.signal.resample_poly``, the rational ratio fs / fs_recorded) from its own samples and
+    :data:`SEGMENT_MARGIN` x down more at each end, so that no filter edge reaches a kept sample.  It
+    never wraps round (a join could look like an impact): a recording too short is a ValueError."""
+    from fractions import Fraction
+
+    values = np.asarray(values, dtype=np.float64)
+    ratio = Fraction(fs / fs_recorded).limit_denominator(1000)
+    up, down = ratio.numerator, ratio.denominator
+    need = -(-n * down // up)  # recorded samples that cover the segment
+    margin = 0 if (up, down) == (1, 1) else SEGMENT_MARGIN * down
+    room = values.size - need - 2 * margin
+    if room < 0:
+        raise ValueError(f"the recorded signal holds {values.size / fs_recorded:.3f} s, a segment "
+                         f"needs {(need + 2 * margin) / fs_recorded:.3f} s")
+    if not 0.0 <= offset <= 1.0:
+        raise ValueError(f"segment offset {offset} must lie in [0, 1]")
+    start = margin + int(offset * room)
+    if margin == 0:
+        seg = values[start:start + n]
+    else:
+        y = ssig.resample_poly(values[start - margin:start + need + margin], up, down)
+        first = margin * up // down  # = SEGMENT_MARGIN * up: the segment's first sample, exactly
+        seg = y[first:first + n]
+    return seg - seg.mean()

@@ -643,13 +643,18 @@ def static_visibility(sysa: SystemArrays, bearing: int = 1) -> float:
     return best
 
 
-def simulate(sc: Scenario, recording_id: str | None = None, channels=None):
+def simulate(sc: Scenario, recording_id: str | None = None, channels=None, background=None):
     """Simulate one Scenario -> :class:`faultgen.physics.recording.Recording`.
 
     Channels x, y [m], ax, ay [m/s^2] of the test bearing's shaft station, and with a housing
     (``housing_mass > 0``) the accelerometer ``accel`` [m/s^2] through :mod:`faultgen.physics.sensors`.
     ``channels`` (default: all) names the channels to compute; the others are left out without
     changing the kept ones (the noise stream of a left-out shaft channel is drawn and dropped).
+    ``background``: ``(values [m/s^2], fs [Hz])`` of a recorded healthy signal of the target machine,
+    needed when ``sc.recorded_background_gain > 0``: a segment of it
+    (:func:`~faultgen.physics.sensors.recorded_segment` at ``sc.recorded_background_offset``) times
+    the gain is added to the decimated bearing vibration in place of the synthetic rig background
+    and sensor noise, which the recording already holds (and already passed its own sensor chain).
     """
     from faultgen.physics.recording import Recording, scenario_metadata
 
@@ -679,22 +684,43 @@ def simulate(sc: Scenario, recording_id: str | None = None, channels=None):
     if "yh" in raw.names and (channels is None or "accel" in channels):
         a = raw.acc[raw.names.index("yh")]
         a = sensors.transfer_path(sc.accel_gain * (a - a.mean()), fs_int, modes)
+        recorded = sc.recorded_background_gain > 0
         rng_m = np.random.default_rng(np.random.SeedSequence([sc.seed, 0xACC]))
-        # the other rig components shake the same structure: they pass the mounting resonance too
-        ff = sc.test_bearing().frequency_factors()  # the monitored bearing's lines: a fault elsewhere avoids them
-        avoid = (1.0, ff["ftf"], ff["bsf"], 2 * ff["bsf"], ff["bpfo"], ff["bpfi"])
-        a = a + sensors.rig_background(a.size, fs_int, sc.rpm, sc.background_rms, rng_m, avoid_orders=avoid,
-                                       **sensors.background_options(sc))
+        if not recorded:
+            # the other rig components shake the same structure: they pass the mounting resonance too
+            ff = sc.test_bearing().frequency_factors()  # the monitored bearing's lines: a fault elsewhere avoids them
+            avoid = (1.0, ff["ftf"], ff["bsf"], 2 * ff["bsf"], ff["bpfo"], ff["bpfi"])
+            a = a + sensors.rig_background(a.size, fs_int, sc.rpm, sc.background_rms, rng_m, avoid_orders=avoid,
+                                           **sensors.background_options(sc))
         if sc.sensor_frequency > 0:
             a = sensors.sensor_resonance(a, fs_int, sc.sensor_frequency, sc.sensor_damping)
-        if sc.accel_noise_rms > 0:
+        if sc.accel_noise_rms > 0 and not recorded:
             a = a + sc.accel_noise_rms * rng_m.standard_normal(a.size)
-        chans["accel"] = sensors.quantize(decimate(a, q), sc.adc_bits)
+        a = decimate(a, q)
+        if recorded:
+            a = a + sc.recorded_background_gain * _recorded_background(background, a.size, sc)
+        chans["accel"] = sensors.quantize(a, sc.adc_bits)
     meta = scenario_metadata(sc, recording_id)
     meta["fault_visibility"] = static_visibility(sysa)
     meta["integrator_steps"] = int(raw.steps)
     meta["integrator_rejected"] = int(raw.rejected)
     return Recording(chans, sc.fs, meta)
+
+
+def _recorded_background(background, n: int, sc: Scenario) -> np.ndarray:
+    """The recorded healthy segment of :func:`simulate` (one line naming the field when it is missing
+    or too short)."""
+    from faultgen.errors import ParameterError
+    from faultgen.physics import sensors
+
+    if background is None:
+        raise ParameterError("recorded_background_gain", sc.recorded_background_gain,
+                             "needs a recorded healthy signal (a recipe's [dataset] background_recording)")
+    values, fs_recorded = background
+    try:
+        return sensors.recorded_segment(values, float(fs_recorded), n, sc.fs, sc.recorded_background_offset)
+    except ValueError as e:
+        raise ParameterError("duration", sc.duration, f"must fit in the recorded background: {e}") from None
 
 
 def bearing_static_deflection(bearing: Bearing, load: float, load_angle: float = -0.5 * math.pi,

@@ -405,11 +405,15 @@ def load_healthy(path, channel: str = "accel") -> dict:
     return row
 
 
-def format_toml(cal: Calibration, spread: float = 0.1, source: str = "") -> str:
+def format_toml(cal: Calibration, spread: float = 0.1, source: str = "", background: dict | None = None) -> str:
     """The TOML fragment: [calibration] (information) and [parameters] (recipe keys).
 
     Positive levels become uniform ranges of +-``spread`` (relative) around the fitted value, the
     slope +-``spread`` (absolute); shares and the low cut stay fixed; spread 0 gives plain values.
+    ``background``: ``{"recording": path relative to the fragment, "span": [lo, hi], "share": p}``:
+    a share p of the recordings take a segment of the recording's span as their rig background
+    (``recorded_background_gain`` 1, at a uniform ``recorded_background_offset``), the others the
+    fitted synthetic one.
     """
     def num(v):
         return f"{v:.6g}" if isinstance(v, float) else str(v)
@@ -436,6 +440,10 @@ def format_toml(cal: Calibration, spread: float = 0.1, source: str = "") -> str:
             lines.append(f"{k} = {num(float(v))}")
     for k, v in cal.parameters().items():
         lines.append(f"fitted_{k} = {num(float(v))}")
+    if background:
+        lo, hi = background["span"]
+        lines += [f'background_recording = "{background["recording"]}"',
+                  f"background_span = [{num(float(lo))}, {num(float(hi))}]"]
     lines += ["", "[parameters]"]
     for k, v in cal.parameters().items():
         p = PARAMETERS[k]
@@ -445,16 +453,34 @@ def format_toml(cal: Calibration, spread: float = 0.1, source: str = "") -> str:
             lines.append(f"{p.key} = {num(val)}")
         else:
             lines.append(f"{p.key} = {rng(val, absolute=(k == 'background_slope'))}")
+    if background:
+        share = float(background["share"])
+        lines += ["# a share of the recordings take a segment of the recording itself as their rig background",
+                  f'recorded_background_gain = {{ dist = "choice", values = [0.0, 1.0], '
+                  f"weights = [{num(1.0 - share)}, {num(share)}] }}",
+                  'recorded_background_offset = { dist = "uniform", low = 0.0, high = 1.0 }']
     return "\n".join(lines) + "\n"
 
 
 def calibrate(path, out, bearing: str | None = None, rpm: float | None = None, fs: float | None = None,
-              spread: float = 0.1, channel: str = "accel") -> Calibration:
+              spread: float = 0.1, channel: str = "accel", background_share: float = 0.0,
+              background_span=(0.0, 1.0)) -> Calibration:
     """Fit the chain to the healthy recording in ``path`` and write the TOML fragment ``out``
-    atomically (nothing is written on error)."""
+    atomically (nothing is written on error).  ``background_share`` > 0: that share of a calibrated
+    recipe's recordings take segments of ``background_span`` (fractions of this recording) as their
+    rig background (:func:`format_toml`; the fragment names the recording relative to itself)."""
     if isinstance(spread, bool) or not isinstance(spread, (int, float)) or not 0.0 <= spread <= 0.5:
         raise ParameterError("spread", spread, "must be a number in [0, 0.5]")
+    if isinstance(background_share, bool) or not isinstance(background_share, (int, float)) \
+            or not 0.0 <= background_share <= 1.0:
+        raise ParameterError("background_share", background_share, "must be a number in [0, 1]")
+    span = tuple(background_span)
+    if len(span) != 2 or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in span) \
+            or not 0.0 <= span[0] < span[1] <= 1.0:
+        raise ParameterError("background_span", background_span, "must be two fractions 0 <= start < stop <= 1")
     row = load_healthy(path, channel)
+    if background_share > 0 and channel != "accel":
+        raise ParameterError("channel", channel, "must be accel with background_share > 0 (the recorded background is accel)")
     bearing = bearing if bearing is not None else row.get("bearing")
     bearing = from_key_value(PARAMETERS["bearing"], bearing, "bearing")
     rpm = rpm if rpm is not None else row.get("rpm")
@@ -470,8 +496,13 @@ def calibrate(path, out, bearing: str | None = None, rpm: float | None = None, f
     cal = fit_chain(x, fs_rec, rpm, bearing, target_fs=fs)
     if cal.sensor_frequency >= 0.5 * _internal_q(cal.sensor_frequency, fs) * fs:
         raise ParameterError("fs", fs, f"is too low for the fitted resonance {cal.sensor_frequency:.0f} Hz")
-    text = format_toml(cal, spread, source=f"{row.get('recording_id', Path(path).name)}, {Path(path).name}")
     out = Path(out)
+    background = None
+    if background_share > 0:
+        rel = Path(os.path.relpath(Path(path).resolve(), out.parent.resolve())).as_posix()
+        background = {"recording": rel, "span": span, "share": background_share}
+    text = format_toml(cal, spread, source=f"{row.get('recording_id', Path(path).name)}, {Path(path).name}",
+                       background=background)
     out.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
     try:
@@ -490,10 +521,24 @@ def calibrate(path, out, bearing: str | None = None, rpm: float | None = None, f
 def cmd_calibrate(a):
     import json
 
-    cal = calibrate(a.recording, a.out, bearing=a.bearing, rpm=a.rpm, fs=a.fs, spread=a.spread, channel=a.channel)
+    cal = calibrate(a.recording, a.out, bearing=a.bearing, rpm=a.rpm, fs=a.fs, spread=a.spread, channel=a.channel,
+                    background_share=a.background_share, background_span=a.background_span)
     print(json.dumps({**{k: round(v, 6) for k, v in cal.parameters().items()}, "fs": cal.fs,
                       "rms": round(cal.info["rms"], 6), "kurtosis": round(cal.info["kurtosis"], 3),
                       "out": str(a.out)}))
+
+
+def _fractions(text: str):
+    """'0,0.5' -> (0.0, 0.5); argparse reports a bad value in one line."""
+    import argparse
+
+    try:
+        vals = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} must be two numbers START,STOP") from None
+    if len(vals) != 2:
+        raise argparse.ArgumentTypeError(f"{text!r} must be two numbers START,STOP")
+    return vals
 
 
 def register(sub):
@@ -511,5 +556,11 @@ def register(sub):
     s.add_argument("--spread", type=float, default=0.1,
                    help="relative half-width of the uniform ranges around the fitted values (0 = fixed; default 0.1)")
     s.add_argument("--channel", default="accel", help="signal column (default accel)")
+    s.add_argument("--background-share", type=float, default=0.0, metavar="P",
+                   help="share of the calibrated recipe's recordings whose rig background is a segment of this "
+                        "recording itself instead of the fitted synthetic one (default 0)")
+    s.add_argument("--background-span", type=_fractions, default=(0.0, 1.0), metavar="START,STOP",
+                   help="fractions of the recording those segments come from (default 0,1; keep the rest "
+                        "out to test on it)")
     s.add_argument("--out", required=True, metavar="RIG.toml")
     s.set_defaults(func=cmd_calibrate)

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .evaluate import METRICS_FILE, evaluate_real
+from .evaluate import METRICS_FILE, evaluate_real, parse_score_part
 from .report import REPORT_FILE, format_summary
 
 
@@ -15,7 +15,8 @@ def cmd_sim2real_eval(a) -> None:
               "recordings)")
         return
     out = a.out if a.out else Path(a.run) / "real_eval"
+    score_part = parse_score_part(getattr(a, "score_part", None))
     m = evaluate_real(a.run, real, out_dir=out, dataset_dir=a.data, progress=not getattr(a, "quiet", False),
-                      refine_speed=getattr(a, "refine_speed", None))
+                      refine_speed=getattr(a, "refine_speed", None), score_part=score_part)
     print(format_summary(m))
     print(f"wrote {Path(out) / METRICS_FILE} and {Path(out) / REPORT_FILE}")

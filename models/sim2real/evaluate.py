@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from faultgen.errors import FaultgenError
+from faultgen.errors import FaultgenError, ParameterError
 from faultgen.realdata.folder import group_members, import_realdata, recording_role
 
 from ..artifacts import CONFIG_FILE, MODEL_NAMES, DiagnoserModel, load_model
@@ -210,7 +210,8 @@ def _record_scores(rows) -> dict:
 def evaluate_real(run_dir, realdata_dir, out_dir=None, models=None, dataset_dir=None,
                   common_fs="min", expert: bool = True, expert_window_s: float = EXPERT_WINDOW_S,
                   rows: list[dict] | None = None, progress: bool = False,
-                  fault_elsewhere: bool = True, refine_speed: float | None = None) -> dict:
+                  fault_elsewhere: bool = True, refine_speed: float | None = None,
+                  score_part: dict | None = None) -> dict:
     """Evaluate the saved models of ``run_dir`` (and the untrained expert baseline) on real data.
 
     ``run_dir``: a training run (``run_dir/<model>/config.json``); ``models``: names to use
@@ -224,7 +225,8 @@ def evaluate_real(run_dir, realdata_dir, out_dir=None, models=None, dataset_dir=
     (:func:`faultgen.realdata.folder.fault_elsewhere_rows`).  ``refine_speed``: read every record's
     shaft speed from its own signal within ``rpm`` x (1 ± refine_speed) first
     (:func:`models.data.refine_speed`, :mod:`faultgen.analysis.speed`; no labels used); None: the
-    given speeds.
+    given speeds.  ``score_part``: ``{recording_id: (start, stop)}``, fractions: score only that
+    part of the record (the rest trained a model: a calibration's recorded background span).
 
     Writes ``out_dir`` (default ``run_dir/real_eval``) ``/real_metrics.json``, ``/real_report.md``
     and PNGs; returns the metrics dict: ``recordings`` (per-recording metadata, group, whole-record
@@ -244,6 +246,8 @@ def evaluate_real(run_dir, realdata_dir, out_dir=None, models=None, dataset_dir=
     out_dir = Path(out_dir) if out_dir is not None else run_dir / "real_eval"
     if rows is None:
         rows = import_realdata(realdata_dir, fault_elsewhere=fault_elsewhere)
+    if score_part:
+        rows = scored_parts(rows, score_part)
     log(f"{len(rows)} real recordings; models: {', '.join(names) or 'none'}")
     hrows = harmonize_rates(rows, common_fs)
     if refine_speed is not None:
@@ -292,6 +296,7 @@ def evaluate_real(run_dir, realdata_dir, out_dir=None, models=None, dataset_dir=
             "note": "rows of one source are resampled to one common rate first (common analog band), "
                     "then by models.windows to each model's rate; rate_audit lists both steps",
             "refine_speed": refine_speed,
+            "score_part": {k: list(v) for k, v in (score_part or {}).items()},
         },
         "expert": {"method": "ClassicalDiagnoser(thresholds={family: PHYSICS_THRESHOLD for every family})",
                    "window_s": expert_window_s} if expert else None,
@@ -311,6 +316,40 @@ def evaluate_real(run_dir, realdata_dir, out_dir=None, models=None, dataset_dir=
     write_real_report(out_dir, metrics, plots)
     log(f"wrote {out_dir / METRICS_FILE} and {out_dir / REPORT_FILE}")
     return metrics
+
+
+def scored_parts(rows, score_part: dict) -> list[dict]:
+    """``rows`` with the record of each ``score_part`` id cut to its ``(start, stop)`` fractions; an id
+    that no row has, or fractions outside 0 <= start < stop <= 1, is an error naming it."""
+    ids = {r["recording_id"] for r in rows}
+    for rid, (lo, hi) in score_part.items():
+        if rid not in ids:
+            raise ParameterError("score_part", rid, f"must name an imported recording (e.g. {sorted(ids)[0]})")
+        if not 0.0 <= lo < hi <= 1.0:
+            raise ParameterError(f"score_part.{rid}", [lo, hi], "must be fractions 0 <= start < stop <= 1")
+    out = []
+    for r in rows:
+        if r["recording_id"] in score_part:
+            lo, hi = score_part[r["recording_id"]]
+            x = np.asarray(r["accel"])
+            r = {**r, "accel": x[int(lo * x.size):int(hi * x.size)], "scored_part": [lo, hi]}
+        out.append(r)
+    return out
+
+
+def parse_score_part(items) -> dict:
+    """``["cwru-97-DE=0.5,1", ...]`` -> ``{"cwru-97-DE": (0.5, 1.0)}`` (one line naming a bad item)."""
+    out = {}
+    for item in items or ():
+        rid, sep, frac = str(item).partition("=")
+        try:
+            lo, hi = (float(v) for v in frac.split(","))
+        except ValueError:
+            raise ParameterError("score_part", item, "must be RECORDING_ID=START,STOP (fractions)") from None
+        if not sep or not rid:
+            raise ParameterError("score_part", item, "must be RECORDING_ID=START,STOP (fractions)")
+        out[rid] = (lo, hi)
+    return out
 
 
 def _refine_rows(rows, max_error: float) -> list[dict]:

@@ -46,6 +46,13 @@ TRACK_TITLES = {"zero_shot": "zero-shot (trained on faultgen data only)",
 RIG = "rig_cwru97.toml"
 CWRU_HEALTHY = "cwru/normal_baseline/97.mat"
 CALIBRATE_ARGS = ("--bearing", "6205-2RS", "--rpm", "1796", "--fs", "12000")
+#: ``faultgen calibrate --background-share / --background-span``: the share of the calibrated track's
+#: recordings whose rig background is a segment of 97 itself, from the first half of 97 only; with a
+#: share > 0 the evaluation scores 97 on its second half (``--score-part``), which no model has seen.
+#: 0: measured at 0.5 by the recipe rule and not adopted (docs/realdata.md), so the calibrated track
+#: trains on the fitted synthetic background alone.
+BACKGROUND_SHARE = 0.0
+BACKGROUND_SPAN = (0.0, 0.5)
 REPORT = "report.md"
 #: ``faultgen train --min-visibility``: drop faulty training recordings whose spall loses < 5 % of the
 #: most loaded ball's load (statically invisible, docs/results.md#fault-visibility): their label is noise.
@@ -145,15 +152,28 @@ def train_args(dataset, run_dir) -> list:
             "--quiet"]
 
 
-def evaluate_args(task, run_dir, realdata, dataset) -> list:
-    """The ``faultgen sim2real-eval`` arguments of both tracks for ``task`` (:data:`REFINE_SPEED`)."""
+def calibrate_args(recording, rig, share: float = BACKGROUND_SHARE) -> list:
+    """The ``faultgen calibrate`` arguments of the calibrated track (a recorded background in ``share``
+    of the recordings, from :data:`BACKGROUND_SPAN`)."""
+    background = (("--background-share", share, "--background-span", ",".join(map(str, BACKGROUND_SPAN)))
+                  if share > 0 else ())
+    return ["calibrate", recording, *CALIBRATE_ARGS, *background, "--out", rig]
+
+
+def evaluate_args(task, run_dir, realdata, dataset, held_out: str | None = None,
+                  share: float = BACKGROUND_SHARE) -> list:
+    """The ``faultgen sim2real-eval`` arguments for ``task`` (:data:`REFINE_SPEED`); ``held_out``: the
+    id of the healthy record whose :data:`BACKGROUND_SPAN` trained the models when ``share`` > 0
+    (scored on the rest)."""
     refine = REFINE_SPEED.get(task)
+    part = (("--score-part", f"{held_out}={BACKGROUND_SPAN[1]},1"),) if held_out and share > 0 else ()
     return ["sim2real-eval", "--run", run_dir, "--realdata", realdata, "--data", dataset,
-            "--out", Path(run_dir) / "real_eval", "--quiet", *(("--refine-speed", refine) if refine else ())]
+            "--out", Path(run_dir) / "real_eval", "--quiet", *(("--refine-speed", refine) if refine else ()),
+            *(a for p in part for a in p)]
 
 
 def _task(run: Runner, track, task, recipe: Path, out: Path, realdata: Path, jobs: int, datasets: Path,
-          deps=()) -> dict:
+          deps=(), held_out: str | None = None) -> dict:
     ds = datasets / recipe.stem  # the derived recipe of the calibrated track is <stem>_calibrated.toml
     if _dataset_stale(ds / "manifest.json", recipe, *deps):
         label = f"{track}/{task} generate"
@@ -167,7 +187,7 @@ def _task(run: Runner, track, task, recipe: Path, out: Path, realdata: Path, job
                     f"{ds / 'manifest.json'}); going on with the smaller dataset")
     rdir = out / track / task
     run(f"{track}/{task} train", *train_args(ds, rdir))
-    run(f"{track}/{task} evaluate", *evaluate_args(task, rdir, realdata, ds))
+    run(f"{track}/{task} evaluate", *evaluate_args(task, rdir, realdata, ds, held_out))
     return {"recipe": str(recipe), "dataset": str(ds), "run": str(rdir),
             "metrics_file": str(rdir / "real_eval" / METRICS_FILE)}
 
@@ -181,7 +201,7 @@ def run_tracks(realdata, out="runs/sim2real", tasks=DEFAULT_TASKS, jobs: int = 2
     out.mkdir(parents=True, exist_ok=True)
     done, skipped = {}, []
     for track in tracks:
-        deps = ()
+        deps, held_out = (), None
         if track == "calibrated":
             src = realdata / CWRU_HEALTHY
             if not src.is_file():
@@ -190,9 +210,9 @@ def run_tracks(realdata, out="runs/sim2real", tasks=DEFAULT_TASKS, jobs: int = 2
             pq = out / "97.parquet"
             if _stale(pq, src):
                 run("calibrated import 97", "import", "cwru", src, "--out", pq)
-            if _stale(out / RIG, pq):
-                run("calibrated calibrate 97", "calibrate", pq, *CALIBRATE_ARGS, "--out", out / RIG)
-            deps = (out / RIG,)
+            _calibrate(run, pq, out / RIG)
+            deps = (out / RIG, pq)
+            held_out = _recording_id(pq)
         for task, recipe in tasks:
             recipe = Path(recipe)
             if not recipe.is_file():
@@ -204,7 +224,8 @@ def run_tracks(realdata, out="runs/sim2real", tasks=DEFAULT_TASKS, jobs: int = 2
                 if _stale(derived, recipe, out / RIG):
                     derived_recipe(recipe, out / RIG, derived)
                 recipe = derived
-            done.setdefault(track, {})[task] = _task(run, track, task, recipe, out, realdata, jobs, datasets, deps)
+            done.setdefault(track, {})[task] = _task(run, track, task, recipe, out, realdata, jobs, datasets, deps,
+                                                     held_out)
     summary = {"realdata": str(realdata), "tasks": [list(t) for t in tasks], "skipped": skipped,
                "steps": run.steps, "wall_s": round(time.perf_counter() - t0, 1), "tracks": {}}
     for track, tk in done.items():
@@ -215,6 +236,24 @@ def run_tracks(realdata, out="runs/sim2real", tasks=DEFAULT_TASKS, jobs: int = 2
     (out / REPORT).write_text(format_tracks(summary))
     print(f"[sim2real] wrote {out / REPORT} and {out / METRICS} ({summary['wall_s']:.0f} s)", flush=True)
     return summary
+
+
+def _calibrate(run: Runner, recording: Path, rig: Path):
+    """``faultgen calibrate`` into ``rig``, replacing it only when its text changes (a new recording,
+    other :func:`calibrate_args`), so that an unchanged rig keeps its time and the datasets built on it
+    stay current."""
+    new = rig.with_name(rig.name + ".new")
+    run("calibrated calibrate 97", *calibrate_args(recording, new))
+    if rig.is_file() and rig.read_bytes() == new.read_bytes():
+        new.unlink()
+    else:
+        os.replace(new, rig)
+
+
+def _recording_id(parquet: Path) -> str:
+    from faultgen.realdata.calibrate import load_healthy
+
+    return str(load_healthy(parquet)["recording_id"])
 
 
 def _compact(metrics: dict) -> dict:
