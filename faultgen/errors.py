@@ -36,3 +36,15 @@ def check_range(field: str, value, lo=None, hi=None, lo_open=False, hi_open=Fals
         rng = " and ".join(s for s in (left, right) if s)
         raise ParameterError(field, value, f"must be {rng}")
     return v
+
+
+def check_span(field: str, value) -> tuple[float, float]:
+    """Raise ParameterError unless ``value`` is two fractions 0 <= start < stop <= 1 (a part of a
+    recording). Returns (start, stop) as floats."""
+    try:
+        ok = len(value) == 2 and not any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value)
+    except TypeError:
+        ok = False
+    if not ok or not 0.0 <= value[0] < value[1] <= 1.0:
+        raise ParameterError(field, value, "must be [start, stop] fractions with 0 <= start < stop <= 1")
+    return float(value[0]), float(value[1])

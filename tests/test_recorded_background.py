@@ -96,10 +96,10 @@ def test_no_gain_means_the_same_bytes_and_a_gain_needs_a_recording():
 
 
 # -- recipes --------------------------------------------------------------------------------------------
-def _healthy_parquet(path, seconds=1.5, fault="healthy", seed=0, recording_id="machine-healthy"):
-    x = np.random.default_rng(seed).normal(0.0, 0.7, int(FS_REC * seconds))
+def _healthy_parquet(path, seconds=1.5, fault="healthy", seed=0, recording_id="machine-healthy", fs=FS_REC):
+    x = np.random.default_rng(seed).normal(0.0, 0.7, int(fs * seconds))
     write_rows([{"recording_id": recording_id, "fault": fault, "label": 0 if fault == "healthy" else 1,
-                 "fs": FS_REC, "rpm": 1796.0, "bearing": "6205-2RS", "accel": x}], path)
+                 "fs": fs, "rpm": 1796.0, "bearing": "6205-2RS", "accel": x}], path)
     return path
 
 
@@ -158,10 +158,13 @@ def test_recipe_resolves_the_recording_and_its_bytes_are_in_the_fingerprint(tmp_
     ('background_recording = "h.parquet"\nbackground_span = [0.0, 0.1]', "dataset.background_span"),
     ('background_recording = "h.parquet"\nbackground_span = [0.6, 0.2]', "dataset.background_span"),
     ('background_span = [0.0, 0.5]', "dataset.background_span"),
+    ('background_recording = "h.parquet"\nbackground_span = "all"', "dataset.background_span"),
+    ('background_recording = "low.parquet"', "dataset.background_recording"),
 ])
 def test_bad_background_is_one_line_exit_2_nothing_written(tmp_path, capsys, extra, field):
     _healthy_parquet(tmp_path / "h.parquet")
     _healthy_parquet(tmp_path / "f.parquet", fault="outer")  # a fault recording is never a background
+    _healthy_parquet(tmp_path / "low.parquet", fs=20000.0)  # below the recipe's 25.6 kHz recordings
     out = tmp_path / "out"
     capsys.readouterr()
     assert main(["generate", str(_recipe(tmp_path, extra)), "--out", str(out)]) == 2

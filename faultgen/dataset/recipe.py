@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from faultgen.physics.bearing import get_bearing
-from faultgen.errors import ParameterError
+from faultgen.errors import ParameterError, check_span
 from faultgen.parameters import HOUSING_FIELDS, FAULT_KINDS, HEALTHY, PARAMETERS, RECIPE_KEYS, fault_names, from_key_value
 from faultgen.physics.scenario import Scenario
 
@@ -170,6 +170,10 @@ class Recipe:
         if "background_recording" not in self.dataset:
             return
         values, fs_rec = self.background()
+        fs_max = _upper(self.parameters.get("fs")) or self.dataset["fs"]
+        if fs_rec < fs_max:  # an upsampled background would leave the top of the band to the simulated bearing
+            raise ParameterError("dataset.background_recording", self.dataset["background_recording"],
+                                 f"must be sampled at >= every recording's fs ({fs_max:g} Hz); it is at {fs_rec:g} Hz")
         need = self.dataset["duration"] + BACKGROUND_MARGIN_S
         if values.size / fs_rec < need:
             raise ParameterError("dataset.background_span", self.dataset.get("background_span", [0.0, 1.0]),
@@ -381,8 +385,11 @@ def _validate_dataset(d: dict) -> dict:
     if abs(sum(sp.values()) - 1.0) > 1e-9 or sp["train"] <= 0:
         raise ParameterError("dataset.splits", sp, "fractions must sum to 1 with train > 0")
     out["splits"] = {k: float(sp[k]) for k in SPLITS}
+    for k, (t, _) in OPTIONAL_DATASET_KEYS.items():
+        if k in d:
+            _check_type(f"dataset.{k}", d[k], t)
     if "background_recording" in d:
-        ref = _check_type("dataset.background_recording", d["background_recording"], str)
+        ref = d["background_recording"]
         if not Path(ref).is_file():
             raise ParameterError("dataset.background_recording", ref, "must be an existing Parquet file (faultgen import ...)")
         out["background_recording"] = ref
@@ -390,11 +397,7 @@ def _validate_dataset(d: dict) -> dict:
         span = d["background_span"]
         if "background_recording" not in d:
             raise ParameterError("dataset.background_span", span, "needs dataset.background_recording")
-        if (not isinstance(span, list) or len(span) != 2
-                or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in span)
-                or not 0.0 <= span[0] < span[1] <= 1.0):
-            raise ParameterError("dataset.background_span", span, "must be [start, stop] with 0 <= start < stop <= 1")
-        out["background_span"] = [float(v) for v in span]
+        out["background_span"] = list(check_span("dataset.background_span", span))
     return out
 
 

@@ -62,7 +62,7 @@ from pathlib import Path
 import numpy as np
 import scipy.signal as ssig
 
-from faultgen.errors import FaultgenError, ParameterError
+from faultgen.errors import FaultgenError, ParameterError, check_span
 from faultgen.parameters import PARAMETERS, from_key_value
 
 #: Welch resolution aimed at [Hz]: resolves shaft harmonics from 300 rpm (5 Hz) and the narrowest
@@ -474,10 +474,7 @@ def calibrate(path, out, bearing: str | None = None, rpm: float | None = None, f
     if isinstance(background_share, bool) or not isinstance(background_share, (int, float)) \
             or not 0.0 <= background_share <= 1.0:
         raise ParameterError("background_share", background_share, "must be a number in [0, 1]")
-    span = tuple(background_span)
-    if len(span) != 2 or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in span) \
-            or not 0.0 <= span[0] < span[1] <= 1.0:
-        raise ParameterError("background_span", background_span, "must be two fractions 0 <= start < stop <= 1")
+    span = check_span("background_span", background_span)
     row = load_healthy(path, channel)
     if background_share > 0 and channel != "accel":
         raise ParameterError("channel", channel, "must be accel with background_share > 0 (the recorded background is accel)")

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from faultgen.errors import FaultgenError, ParameterError
+from faultgen.errors import FaultgenError, ParameterError, check_span
 from faultgen.realdata.folder import group_members, import_realdata, recording_role
 
 from ..artifacts import CONFIG_FILE, MODEL_NAMES, DiagnoserModel, load_model
@@ -322,11 +322,10 @@ def scored_parts(rows, score_part: dict) -> list[dict]:
     """``rows`` with the record of each ``score_part`` id cut to its ``(start, stop)`` fractions; an id
     that no row has, or fractions outside 0 <= start < stop <= 1, is an error naming it."""
     ids = {r["recording_id"] for r in rows}
-    for rid, (lo, hi) in score_part.items():
+    for rid, span in score_part.items():
         if rid not in ids:
             raise ParameterError("score_part", rid, f"must name an imported recording (e.g. {sorted(ids)[0]})")
-        if not 0.0 <= lo < hi <= 1.0:
-            raise ParameterError(f"score_part.{rid}", [lo, hi], "must be fractions 0 <= start < stop <= 1")
+        check_span(f"score_part.{rid}", span)
     out = []
     for r in rows:
         if r["recording_id"] in score_part:
