@@ -63,6 +63,12 @@ def window_signal(x, length: int, hop: int | None = None, copy: bool = False) ->
     return w.copy() if copy else w
 
 
+#: Windows per block of :func:`time_features`: each row's reductions are those of the whole array
+#: (bit-identical), but the float64 temporaries of a block (64 x 8192 x 8 B = 4 MiB) stay small
+#: instead of several arrays the size of the whole window stack (page faults, memory traffic).
+TIME_FEATURE_CHUNK = 64
+
+
 def time_features(windows) -> dict:
     """Statistical time-domain features per window.
 
@@ -73,15 +79,21 @@ def time_features(windows) -> dict:
     ``clearance_factor`` = peak/mean(sqrt|x|)^2.  Zero-energy windows give NaN ratios.
     """
     w = _as_windows(windows)
-    a = np.abs(w)
-    rms = np.sqrt(np.mean(w * w, axis=1))
-    peak = a.max(axis=1)
-    mean_abs = a.mean(axis=1)
-    c = w - w.mean(axis=1, keepdims=True)
-    m2 = np.mean(c * c, axis=1)
+    n = w.shape[0]
+    rms, peak, mean_abs, m2, m3, m4, mean_sqrt = (np.empty(n) for _ in range(7))
+    for lo in range(0, n, TIME_FEATURE_CHUNK):  # row blocks: the temporaries stay in cache, same values
+        x = w[lo:lo + TIME_FEATURE_CHUNK]
+        rows = slice(lo, lo + x.shape[0])
+        a = np.abs(x)
+        rms[rows] = np.sqrt(np.mean(x * x, axis=1))
+        peak[rows] = a.max(axis=1)
+        mean_abs[rows] = a.mean(axis=1)
+        mean_sqrt[rows] = np.mean(np.sqrt(a), axis=1)
+        c = x - x.mean(axis=1, keepdims=True)
+        m2[rows] = np.mean(c * c, axis=1)
+        m3[rows] = np.mean(c ** 3, axis=1)
+        m4[rows] = np.mean((c * c) ** 2, axis=1)
     std = np.sqrt(m2)
-    m3 = np.mean(c ** 3, axis=1)
-    m4 = np.mean((c * c) ** 2, axis=1)
     return {
         "rms": rms,
         "peak": peak,
@@ -91,7 +103,7 @@ def time_features(windows) -> dict:
         "skewness": _div(m3, m2 ** 1.5),
         "impulse_factor": _div(peak, mean_abs),
         "shape_factor": _div(rms, mean_abs),
-        "clearance_factor": _div(peak, np.mean(np.sqrt(a), axis=1) ** 2),
+        "clearance_factor": _div(peak, mean_sqrt ** 2),
     }
 
 
