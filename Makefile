@@ -23,7 +23,8 @@ test: $(STAMP)
 
 # prints the goal ratios: core vs solve_ivp RK45, this tree vs the baseline commit (core and
 # end-to-end sim2real generation), 1 vs 2 jobs, the output change vs the baseline, and the
-# real-data evaluation's hot spots (kurtogram, bootstrap) vs the commit before their speed-ups
+# analysis hot spots of training and real-data evaluation (kurtogram, bootstrap, time features) vs
+# the commit before their speed-ups
 bench: $(STAMP)
 	$(PY) benchmarks/bench_integrators.py
 	$(PY) benchmarks/bench_generate.py
