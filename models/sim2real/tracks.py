@@ -211,8 +211,8 @@ def run_tracks(realdata, out="runs/sim2real", tasks=DEFAULT_TASKS, jobs: int = 2
             if _stale(pq, src):
                 run("calibrated import 97", "import", "cwru", src, "--out", pq)
             _calibrate(run, pq, out / RIG)
-            deps = (out / RIG, pq)
-            held_out = _recording_id(pq)
+            deps = (out / RIG,)  # a recorded background's bytes are in the recipe fingerprint already
+            held_out = _recording_id(pq) if BACKGROUND_SHARE > 0 else None
         for task, recipe in tasks:
             recipe = Path(recipe)
             if not recipe.is_file():
