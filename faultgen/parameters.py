@@ -99,8 +99,8 @@ class Parameter:
     @property
     def si_unit(self) -> str:
         """Unit of the SI value (a Scenario field, a row column): the key's unit unless it has a
-        non-SI suffix (mm, um -> m; deg -> rad)."""
-        return {"mm": "m", "um": "m", "deg": "rad"}.get(self.suffix, self.unit)
+        non-SI suffix (mm, um -> m; deg -> rad; us -> s)."""
+        return {"mm": "m", "um": "m", "deg": "rad", "us": "s"}.get(self.suffix, self.unit)
 
     @property
     def flag(self) -> str:
@@ -343,6 +343,13 @@ PARAMETERS: dict[str, Parameter] = {p.name: p for p in [
       "cross stiffness k_xy of the housing support as a fraction of its direct stiffness (principal "
       "axes at 45 deg to the vertical, stiffnesses k_h (1 +- coupling); 0 = isotropic: a horizontal "
       "force does not move the housing vertically; without a housing, none)", low=0.0, high=0.95),
+    # -- contact damping proportional to the contact stiffness (faultgen.core.dynamics) --------------
+    # Kramer's rule for rolling bearings, c = chi k (chi = 0.25 ... 2.5 x 1e-5 s), per ball:
+    # Q = k_b d^1.5 (1 + lambda dd/dt) + chi (dQ/dd) dd/dt; 0 = none (the Hunt-Crossley factor alone).
+    P("contact_damping_time", "bearing", "float", 0.0,
+      "stiffness-proportional contact damping chi per ball: damping chi x dQ/d(delta) (Kramer: 2.5-25 us); "
+      "0 = none (contact_damping's Hunt-Crossley factor alone)",
+      unit="us", suffix="us", to_si=1e-6, low=0.0, high=1000.0),
 ]}
 
 #: The keys of a recipe's ``[dataset]`` table (sizes, rates, classes, splits, seed): the recording

@@ -159,3 +159,104 @@ def test_housing_coupling_core_matches_dop853(spall_at_3):
     else:
         s2 = build_system(sc.replace(housing_coupling=0.2))
         assert s2.u0[sysa.bearings[1]["hx"]] != sysa.u0[sysa.bearings[1]["hx"]]  # the coupled static state
+
+
+# --- contact damping proportional to the contact stiffness (contact_damping_time, Kramer's rule) ---
+
+def _system_with_chi(b, chi, lam=0.0):
+    from faultgen import core
+    from faultgen.physics.simulate import bearing_record
+
+    br = bearing_record(b, 0.0, 0.0, lam)[None]
+    br["chi"] = chi
+    boff = (2 * math.pi * np.arange(b.n_balls) / b.n_balls)[None, :]
+    return core.make_system(np.zeros((4, 2)), np.eye(2), br, boff, defects=np.zeros(0, core.DEFECT_DTYPE))
+
+
+@pytest.mark.parametrize("lam", [0.0, 10.0])
+def test_stiffness_proportional_damping_force_law(lam):
+    """Each loaded ball's force is k_b d^1.5 (1 + lambda d') + chi (dQ/dd) d', dQ/dd = 1.5 k_b d^0.5
+    (Kramer's c = chi k): against the sum written here, and against a finite difference of the
+    Hertz law for the stiffness; chi = 0 is the Hunt-Crossley force alone."""
+    from faultgen import core
+
+    b = get_bearing("6205-2RS")
+    chi = 8e-6
+    x, y, vx, vy = 2.5 * b.clearance, 0.4 * b.clearance, 0.02, -0.015
+    state = np.array([x, y, vx, vy])
+    th = 2 * math.pi * np.arange(b.n_balls) / b.n_balls
+    d = x * np.cos(th) + y * np.sin(th) - b.clearance
+    dd = vx * np.cos(th) + vy * np.sin(th)
+    kb = b.load_deflection_constant
+    on = d > 0
+    h = 1e-12
+    dc = np.clip(d, 2 * h, None)
+    k_lin = kb * ((dc + h) ** 1.5 - (dc - h) ** 1.5) / (2 * h)  # dQ/dd by central difference
+    q = np.where(on, kb * np.clip(d, 0, None) ** 1.5 * (1 + lam * dd) + chi * np.where(on, k_lin, 0.0) * dd, 0.0)
+    q = np.clip(q, 0.0, None)
+    fx, fy = core.bearing_force(0, 0.0, 0.0, 1.0, state, _system_with_chi(b, chi, lam))
+    assert fx == pytest.approx(-np.sum(q * np.cos(th)), rel=1e-6)
+    assert fy == pytest.approx(-np.sum(q * np.sin(th)), rel=1e-6)
+    f0 = core.bearing_force(0, 0.0, 0.0, 1.0, state, _system_with_chi(b, 0.0, lam))
+    q0 = np.where(on, kb * np.clip(d, 0, None) ** 1.5 * (1 + lam * dd), 0.0)
+    assert f0[0] == pytest.approx(-np.sum(np.clip(q0, 0, None) * np.cos(th)), rel=1e-12)
+    assert abs(fx - f0[0]) > 1e-3 * abs(f0[0])  # the term matters at these speeds
+
+
+def test_stiffness_proportional_damping_decay_closed_form():
+    """A linear oscillator m on the preloaded bearing (its radial stiffness K = sum of the balls'
+    k_lin cos^2) with c = chi K decays at sigma = chi w^2 / 2 (zeta = chi w / 2), the closed form of
+    stiffness-proportional damping: the numba force integrated here by RK4 on a small vertical
+    oscillation of a mass on the bearing's force alone."""
+    from faultgen import core
+
+    b = get_bearing("6205-2RS")
+    chi, m = 2.5e-5, 0.5
+    sy = _system_with_chi(b, chi)
+    y0 = 3.0 * b.clearance  # static offset (held by a constant force), small motion about it
+    th = 2 * math.pi * np.arange(b.n_balls) / b.n_balls
+    d = y0 * np.sin(th) - b.clearance
+    kb = b.load_deflection_constant
+    K = np.sum(np.where(d > 0, 1.5 * kb * np.sqrt(np.clip(d, 0, None)), 0.0) * np.sin(th) ** 2)
+    f_static = -core.bearing_force(0, 0.0, 0.0, 1.0, np.array([0.0, y0, 0.0, 0.0]), sy)[1]
+    w = math.sqrt(K / m)
+
+    def acc(u, v):
+        return (core.bearing_force(0, 0.0, 0.0, 1.0, np.array([0.0, y0 + u, 0.0, v]), sy)[1] + f_static) / m
+
+    dt = 2 * math.pi / w / 400
+    u, v = 1e-9, 0.0  # 1 nm: linear about the static state (d ~ 10 um)
+    amp = []
+    for i in range(400 * 6):
+        k1u, k1v = v, acc(u, v)
+        k2u, k2v = v + 0.5 * dt * k1v, acc(u + 0.5 * dt * k1u, v + 0.5 * dt * k1v)
+        k3u, k3v = v + 0.5 * dt * k2v, acc(u + 0.5 * dt * k2u, v + 0.5 * dt * k2v)
+        k4u, k4v = v + dt * k3v, acc(u + dt * k3u, v + dt * k3v)
+        u += dt / 6 * (k1u + 2 * k2u + 2 * k3u + k4u)
+        v += dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+        if (i + 1) % 400 == 0:
+            amp.append(math.hypot(u, v / w))
+    sigma = -math.log(amp[-1] / amp[0]) / (5 * 2 * math.pi / w)
+    assert sigma == pytest.approx(chi * w * w / 2, rel=0.02)
+
+
+@pytest.fixture(scope="module", params=[0.0, 8e-6])
+def damped_notch(request):
+    """A 0.021 in groove at 6:00 under the preload, with the housing, lambda = 0 and Kramer's chi."""
+    sc = Scenario(settle_time=0.0, duration=T, bearing="6205-2RS", radial_load=20.0, axial_preload=125.0,
+                  fault="outer", defect_width=W, defect_depth=H, housing_mass=2.0, contact_damping=0.0,
+                  contact_damping_time=request.param)
+    sysa, ref = reference_solution(sc, T, FS_INT)
+    return sc, sysa, ref
+
+
+def test_stiffness_proportional_damping_core_matches_dop853(damped_notch):
+    """The core integrates chi's damping as solve_ivp does on the numpy model (written apart); the
+    term decides the response: the other chi is far off."""
+    sc, sysa, ref = damped_notch
+    tight = integrate(sysa, sc.replace(rtol=1e-9), t_start=0.0, t_stop=T, fs_int=FS_INT)
+    err = rel_err(tight.disp, ref)
+    assert err < 1e-5
+    other = sc.replace(contact_damping_time=8e-6 - sc.contact_damping_time, rtol=1e-9)
+    o = integrate(build_system(other), other, t_start=0.0, t_stop=T, fs_int=FS_INT)
+    assert rel_err(o.disp, ref) > 100 * err

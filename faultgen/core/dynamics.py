@@ -52,7 +52,8 @@ Bearing record (:data:`BEARING_DTYPE`): ``kb`` Hertz constant k_b [N/m^1.5], ``c
 clearance C_r [m], ``omega_c`` cage speed [rad/s], ``theta0`` cage angle at phi = 0 [rad], ``lam``
 Hunt–Crossley lubricant damping factor lambda [s/m], ``ball_radius`` r [m], ``r_inner``/``r_outer``
 the groove-bottom raceway radii R_i, R_o [m], ``cage_mod`` eps [rad] and ``cage_mod_phase`` psi_c
-[rad] of a cage fault (below; eps = 0: none); ``ix``, ``iy``,
+[rad] of a cage fault (below; eps = 0: none), ``chi`` the stiffness-proportional contact damping
+time chi [s] (Kramer's rule, below; 0: none); ``ix``, ``iy``,
 ``hx``, ``hy``: DOF indices of the inner ring (shaft station) and of the housing (-1 = rigid
 ground); ``nballs`` Z; ``defect_start``/``defect_stop`` the slice of the defect table.
 
@@ -124,7 +125,10 @@ surface and has a bottom concentric with it at depth H):
 Deflection of ball j (eq. 10), with r the inner ring displacement relative to the housing:
     delta_j = r_x cos(theta_j) + r_y sin(theta_j) - C_r - beta_j C_d
 Force (eqs. 6–8 with lubricant damping):
-    Q_j = max(0, k_b delta_j^1.5 (1 + lambda d(delta_j)/dt)) for delta_j > 0, else 0
+    Q_j = max(0, k_b delta_j^1.5 (1 + lambda d(delta_j)/dt) + chi (dQ/ddelta) d(delta_j)/dt) for delta_j > 0,
+    else 0, dQ/ddelta = 1.5 k_b delta_j^0.5: a contact damping coefficient chi times the contact's
+    linearized stiffness (Kramer 1993: c = (0.25 ... 2.5) 1e-5 s x k for rolling bearings; Sopanen &
+    Mikkola 2003 per ball), added to (or in place of, lambda = 0) the Hunt–Crossley film factor
     F = -sum_j Q_j (cos theta_j, sin theta_j) on the shaft, +F on the housing.
 """
 import math
@@ -143,7 +147,7 @@ PROFILE_RECTANGULAR, PROFILE_GEOMETRIC = 0, 1
 BEARING_DTYPE = np.dtype([
     ("kb", np.float64), ("cr", np.float64), ("omega_c", np.float64), ("theta0", np.float64),
     ("lam", np.float64), ("ball_radius", np.float64), ("r_inner", np.float64), ("r_outer", np.float64),
-    ("cage_mod", np.float64), ("cage_mod_phase", np.float64),
+    ("cage_mod", np.float64), ("cage_mod_phase", np.float64), ("chi", np.float64),
     ("ix", np.int64), ("iy", np.int64), ("hx", np.int64), ("hy", np.int64), ("nballs", np.int64),
     ("defect_start", np.int64), ("defect_stop", np.int64),
 ], align=True)
@@ -472,6 +476,7 @@ def _bearing_force_cage(b, t, t_flag, sf, y, sy, cage):
     kb = br.kb
     cr = br.cr
     lam = br.lam
+    chi15 = 1.5 * br.chi
     d_start = br.defect_start
     d_stop = br.defect_stop
     fx = 0.0
@@ -550,7 +555,11 @@ def _bearing_force_cage(b, t, t_flag, sf, y, sy, cage):
                             d -= drop
         if d > 0.0:
             dd = rvx * cj + rvy * sj + wcv * sf * (-rx * sj + ry * cj)
-            q = kb * d * math.sqrt(d) * (1.0 + lam * dd)
+            if chi15 == 0.0:
+                q = kb * d * math.sqrt(d) * (1.0 + lam * dd)
+            else:  # + chi dQ/ddelta ddelta/dt, dQ/ddelta = 1.5 k_b d^0.5 (Kramer's rule)
+                sq = math.sqrt(d)
+                q = kb * sq * (d * (1.0 + lam * dd) + chi15 * dd)
             if q > 0.0:
                 fx -= q * cj
                 fy -= q * sj

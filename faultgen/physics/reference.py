@@ -229,6 +229,8 @@ class NumpyModel:
             ddelta = vx * c + vy * s + cage_rate * sf * (-rx * s + ry * c)
             dpos = np.where(delta > 0, delta, 0.0)
             q = row["kb"] * dpos ** 1.5 * (1 + row["lam"] * ddelta)          # eq. 2 + film damping
+            if row["chi"] != 0.0:  # Kramer: damping coefficient chi x the contact stiffness dQ/ddelta
+                q = q + row["chi"] * (1.5 * row["kb"] * np.sqrt(dpos)) * ddelta
             q = np.where(delta > 0, np.maximum(q, 0.0), 0.0)                    # eq. 8
             fx, fy = -np.sum(q * c), -np.sum(q * s)                            # eqs. 6–7
             f[ix] += fx

@@ -263,6 +263,7 @@ def build_system(sc: Scenario) -> SystemArrays:
     rng = np.random.default_rng(np.random.SeedSequence([sc.seed, 0xBA11]))
     for i, (b, st, de) in enumerate(bearings):
         brec[i] = bearing_record(b, omega, sc.cage_angle0, sc.contact_damping, sc.axial_preload)
+        brec[i]["chi"] = sc.contact_damping_time  # Kramer's stiffness-proportional contact damping
         brec[i]["omega_c"] *= 1.0 - sc.slip  # cage slip: the balls lag the rolling kinematics
         if i == 1 and "cage" in sc.fault_kinds:  # cage fault of the test bearing
             brec[i]["cage_mod"] = sc.cage_irregularity
@@ -402,6 +403,7 @@ def relax(sysa: SystemArrays, u_guess, k_guess, t_relax=0.3, zeta=0.7):
     br["cage_mod"] = 0.0
     br["omega_c"] = 0.0
     br["lam"] = 0.0
+    br["chi"] = 0.0
     de = sysa.defects.copy()  # spalls on the shaft and on a ball: frozen where they are at t = 0
     de["angle0"] += de["speed"] * rotation_time(0.0, sysa.fm)
     de["speed"] = 0.0
