@@ -1,0 +1,34 @@
+"""Cost of the stiffness-proportional contact damping (``contact_damping_time``): CPU seconds per
+simulated second of ``integrate`` for the counterpart report's chain (6205, 1796 rpm, housing 2 kg at
+1.5 kHz, 20 N radial, 125 N axial preload, housing_coupling 0.2, fs_int 24 kHz): healthy and 0.021 in
+notches (outer at 6:00, inner, ball), best of 3, on the tree first on PYTHONPATH; one JSON line.
+
+    PYTHONPATH=TREE .venv/bin/python benchmarks/contact_damping_timing.py SIM_SECONDS old,default,kramer
+    (old: a tree without the parameter; default: the parameter at 0; kramer: lambda 0, chi 8 us)
+"""
+import json, math, sys, time
+from faultgen.physics.scenario import Scenario
+from faultgen.physics.simulate import build_system, integrate
+T = float(sys.argv[1]); configs = sys.argv[2].split(",")
+W, H = 0.533e-3, 0.28e-3
+base = dict(bearing="6205-2RS", rpm=1796.0, housing_mass=2.0, housing_frequency=1500.0, radial_load=20.0,
+            axial_preload=125.0, housing_coupling=0.2, settle_time=0.0, duration=T)
+kinds = {"healthy": dict(fault="healthy"),
+         "outer": dict(fault="outer", defect_width=W, defect_depth=H, defect_angle=1.5 * math.pi),
+         "inner": dict(fault="inner", inner_defect_width=W, inner_defect_depth=H),
+         "ball": dict(fault="ball", ball_defect_width=W, ball_defect_depth=H)}
+settings = {"old": {}, "default": {"contact_damping_time": 0.0},
+            "kramer": {"contact_damping": 0.0, "contact_damping_time": 8e-6}}
+out = {}
+for cfg in configs:
+    for k, kw in kinds.items():
+        sc = Scenario(**base, **kw, **settings[cfg])
+        sysa = build_system(sc)
+        integrate(sysa, sc, t_start=0.0, t_stop=0.01, fs_int=24000.0)
+        best = math.inf
+        for _ in range(3):
+            c0 = time.process_time()
+            integrate(sysa, sc, t_start=0.0, t_stop=T, fs_int=24000.0)
+            best = min(best, time.process_time() - c0)
+        out[f"{cfg}/{k}"] = round(best / T, 4)
+print(json.dumps(out))
