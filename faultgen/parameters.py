@@ -350,6 +350,13 @@ PARAMETERS: dict[str, Parameter] = {p.name: p for p in [
       "stiffness-proportional contact damping chi per ball: damping chi x dQ/d(delta) (Kramer: 2.5-25 us); "
       "0 = none (contact_damping's Hunt-Crossley factor alone)",
       unit="us", suffix="us", to_si=1e-6, low=0.0, high=1000.0),
+    # -- how a ball's contact crosses a spall edge (faultgen.core.dynamics._drop_edge) ---------------
+    # The Hertz contact patch (half-length b along the track) passes the edge: the load goes and
+    # comes back progressively instead of at the instant the contact centre crosses.
+    P("defect_edge", "defect", "choice", "sharp",
+      "how a ball's contact crosses the edges of a rectangular groove: sharp (its load lost and regained "
+      "at once) or hertz (progressively, as the Hertz contact patch passes; not with a pit or the "
+      "geometric profile)", choices=("sharp", "hertz")),
 ]}
 
 #: The keys of a recipe's ``[dataset]`` table (sizes, rates, classes, splits, seed): the recording

@@ -260,3 +260,80 @@ def test_stiffness_proportional_damping_core_matches_dop853(damped_notch):
     other = sc.replace(contact_damping_time=8e-6 - sc.contact_damping_time, rtol=1e-9)
     o = integrate(build_system(other), other, t_start=0.0, t_stop=T, fs_int=FS_INT)
     assert rel_err(o.disp, ref) > 100 * err
+
+
+# --- the contact patch crossing a groove edge progressively (defect_edge = hertz) ---------------
+
+def _hertz_share_in_strip(a, b, s, w, n=1601):
+    """Share of the Hertz pressure sqrt(1 - x^2/b^2 - y^2/a^2) (x along the track) of a contact
+    centred ``s`` past a groove's leading edge that lies over the groove 0 < s + x < w: midpoint rule."""
+    x = (np.arange(n) + 0.5) / n * 2 * b - b
+    y = (np.arange(n) + 0.5) / n * 2 * a - a
+    X, Y = np.meshgrid(x, y)
+    p = np.sqrt(np.maximum(1 - (X / b) ** 2 - (Y / a) ** 2, 0.0))
+    over = (s + X > 0) & (s + X < w)
+    return float(p[over].sum() / p.sum())
+
+
+@pytest.mark.parametrize("s_over_b, w_over_b", [(-0.5, 5.0), (0.0, 5.0), (0.6, 5.0), (4.7, 5.0), (0.4, 1.2),
+                                                (-1.2, 5.0), (0.1, 0.6)])
+def test_edge_share_is_the_hertz_pressure_over_the_groove(s_over_b, w_over_b):
+    """The share a groove takes of a contact straddling its edges, G(u2) - G(u1) with G(u) = (2 + 3u
+    - u^3) / 4, is the Hertz pressure over the groove (brute-force 2D integral); f = 1 gives the sharp
+    model's loss (min(C_d, d)), a contact clear of the groove none."""
+    from faultgen.core.dynamics import _drop_edge
+
+    d, eb = 3.3e-6, 0.037
+    b = eb * math.sqrt(d)
+    s, w = s_over_b * b, w_over_b * b
+    loss = _drop_edge(d, eb, s, w, 1.0)  # no cap
+    share = 1 - (1 - loss / d) ** 1.5
+    assert share == pytest.approx(_hertz_share_in_strip(7 * b, b, s, w), abs=2e-3)
+    if w > 2 * b:  # a centred contact inside a groove longer than the patch: fully unloaded
+        assert _drop_edge(d, eb, 0.5 * w, w, 1.0) == pytest.approx(d, rel=1e-12)
+    assert _drop_edge(d, eb, 2.5 * b, 5 * b, 1e-6) == 1e-6  # the circle-edge drop caps it
+    assert _drop_edge(d, eb, -1.01 * b, w, 1.0) == 0.0 and _drop_edge(d, eb, w + 1.01 * b, w, 1.0) == 0.0
+
+
+def test_edge_default_is_sharp():
+    sc = Scenario(fault="ball+inner+outer")
+    assert sc.defect_edge == "sharp"
+    de = build_system(sc).defects
+    assert np.all(de["edge_b"] == 0) and np.all(de["edge_b_inner"] == 0)
+    de = build_system(sc.replace(defect_edge="hertz")).defects
+    b = get_bearing(sc.bearing)
+    for row in de:  # b = edge_b d^(1/2) is the Hamrock-Brewe half-length at Q = k_b d^1.5
+        race = "inner" if row["kind"] == 2 else "outer"
+        d = 3e-6
+        assert row["edge_b"] * math.sqrt(d) == pytest.approx(
+            b.contact_ellipse(race, b.load_deflection_constant * d ** 1.5)[1], rel=1e-12)
+    assert np.count_nonzero(de["edge_b_inner"]) == 1
+
+
+W7 = 0.178e-3  # CWRU's 0.007 in: about the length of the contact patch (2b = 0.13 mm at 58 N)
+EDGE_CASES = {
+    "outer-0.007-preload-housing": dict(fault="outer", defect_width=W7, defect_depth=H, radial_load=20.0,
+                                        axial_preload=125.0, housing_mass=2.0),
+    "inner-0.021": dict(fault="inner", inner_defect_width=W, inner_defect_depth=H, radial_load=200.0),
+    "ball-0.021": dict(fault="ball", defect_ball=6, ball_defect_phase=2.0 + math.pi, ball_defect_width=W,
+                       ball_defect_depth=H, radial_load=200.0),
+}
+
+
+@pytest.fixture(scope="module", params=list(EDGE_CASES))
+def edge_case(request):
+    sc = Scenario(settle_time=0.0, duration=T, bearing="6205-2RS", defect_edge="hertz", **EDGE_CASES[request.param])
+    sysa, ref = reference_solution(sc, T, FS_INT)
+    return sc, sysa, ref
+
+
+def test_edge_core_matches_dop853(edge_case):
+    """The core's progressive edge crossing against solve_ivp DOP853 on the numpy model (position from
+    the groove centre, the share by quadrature); the sharp edge is far off."""
+    sc, sysa, ref = edge_case
+    tight = integrate(sysa, sc.replace(rtol=1e-9), t_start=0.0, t_stop=T, fs_int=FS_INT)
+    err = rel_err(tight.disp, ref)
+    assert err < 1e-5
+    sharp = sc.replace(defect_edge="sharp", rtol=1e-9)
+    g = integrate(build_system(sharp), sharp, t_start=0.0, t_stop=T, fs_int=FS_INT)
+    assert rel_err(g.disp, ref) > 100 * err

@@ -82,6 +82,10 @@ rectangular profile [m], ``width`` W and ``depth`` H [m]; per kind:
   ``pit_a1`` / ``pit_a1_inner``: transverse semi-axis of the Hertz contact ellipse at 1 N
   [m/N^(1/3)] of the contact that meets the spall (outer race, inner race; a ball spot: outer,
   inner), for a circular pit (below); 0 = a groove across the whole track.
+  ``edge_b`` / ``edge_b_inner``: half-length along the track of the Hertz contact ellipse at unit
+  deflection [m^(1/2)] (b = edge_b d^(1/2), i.e. b ~ Q^(1/3)) of the contact that meets the spall
+  (a ball spot: outer, inner), for the progressive edge crossing of a rectangular groove (below);
+  0 = the sharp edge (the load lost and regained the instant the contact centre crosses it).
 
 Cage fault (a worn or eccentric cage, the irregularity repeating once per cage revolution): the
 cage angle is theta_c = theta0 + omega_c phi + eps sin(omega_c phi + psi_c), so the balls run
@@ -118,6 +122,14 @@ surface and has a bottom concentric with it at depth H):
   redistribution of the pressure), so Q = k_b d^1.5 (1 - f): an equivalent drop
   d (1 - (1 - f)^(2/3)) (:func:`_drop_pit`).  The drop used is the smaller of this and the
   circle–edge drop above (the ball rests on whichever support carries more).
+* Progressive edge crossing (``edge_b`` > 0, rectangular profile, groove): the contact patch of
+  half-length b = edge_b d^(1/2) along the track passes the edges; the spall takes the share
+  f = G(u2) - G(u1) of the ball's load, G(u) = (2 + 3u - u^3) / 4 (the Hertz pressure integrated
+  across the track, density ~ 1 - x^2 / b^2 along it), u1 = clip(-s / b), u2 = clip((W - s) / b)
+  (+-1), s the contact centre's distance past the leading edge along the damaged surface; the ball
+  keeps (1 - f) of its load (no redistribution), a deflection loss d (1 - (1 - f)^(2/3)), capped by
+  C_d (:func:`_drop_edge`); f = 1 is the sharp model's force.  Evaluated at the time itself (the
+  drop is continuous, as the geometric profile's), over -b < s < W + b.
 * The in-plane model has a single ball–race deflection delta_j per ball (eq. 4, both contacts
   in series through k_b): a defect at either contact reduces delta_j by its drop.  The time
   derivative of the drop is not added to d(delta_j)/dt (film damping term), as for the outer race.
@@ -158,6 +170,7 @@ DEFECT_DTYPE = np.dtype([
     ("cd_inner", np.float64), ("width", np.float64), ("depth", np.float64),
     ("off_track", np.float64), ("track_seed", np.int64),
     ("pit_a1", np.float64), ("pit_a1_inner", np.float64),
+    ("edge_b", np.float64), ("edge_b_inner", np.float64),
 ], align=True)
 
 TWO_PI = 2.0 * math.pi
@@ -404,6 +417,32 @@ def _drop_pit(d, kb, a1, c):
 
 
 @njit(cache=True, inline='always')
+def _drop_edge(d, eb, s, w, cd):
+    """Deflection loss [m] of a ball whose contact (deflection ``d`` > 0, half-length along the track
+    b = eb d^(1/2)) is centred ``s`` [m] past the leading edge of a groove of width ``w`` [m]: the
+    groove takes the share f = G(u2) - G(u1), G(u) = (2 + 3u - u^3) / 4, u1 = max(-s / b, -1),
+    u2 = min((w - s) / b, 1), of the load; loss d (1 - (1 - f)^(2/3)), at most ``cd``."""
+    b = eb * math.sqrt(d)
+    u1 = max(-s / b, -1.0)
+    u2 = min((w - s) / b, 1.0)
+    if u2 <= u1:
+        return 0.0
+    f = 0.75 * ((u2 - u1) - (u2 * u2 * u2 - u1 * u1 * u1) / 3.0)
+    if f >= 1.0:
+        return min(cd, d)
+    return min(cd, d * (1.0 - (1.0 - f) ** (2.0 / 3.0)))
+
+
+@njit(cache=True, inline='always')
+def _edge_s(ph, span, w):
+    """Signed distance [m] of a contact centre past a spall's leading edge along the damaged
+    surface, from its angle ``ph`` in [0, 2 pi) past that edge (span ``span`` = width ``w``)."""
+    if ph > math.pi:
+        ph -= TWO_PI
+    return ph / span * w
+
+
+@njit(cache=True, inline='always')
 def _pit_chord(w, frac, geometric):
     """Half-chord [m] across the track of a circular pit of diameter ``w`` at the contact centre,
     which is ``frac`` (0..1) of the way over the pit (rectangular profile: the centre chord w / 2)."""
@@ -496,8 +535,17 @@ def _bearing_force_cage(b, t, t_flag, sf, y, sy, cage):
             if kind == DEFECT_NONE:
                 continue
             geometric = de.profile == PROFILE_GEOMETRIC
-            tf = t if geometric else t_flag
-            thf = theta_c if geometric else theta_flag
+            # a progressive edge crossing is continuous in time, as the geometric profile
+            edge = de.edge_b > 0.0 and not geometric and de.pit_a1 == 0.0
+            tf = t if (geometric or edge) else t_flag
+            thf = theta_c if (geometric or edge) else theta_flag
+            if edge and kind != DEFECT_BALL:  # outer or inner groove: the patch passes the edges
+                ph = thf + off - (de.angle0 + de.speed * tf)
+                ph -= TWO_PI * math.floor(ph / TWO_PI)
+                d -= _drop_edge(d, de.edge_b, _edge_s(ph, de.span, de.width), de.width, de.cd)
+                if d <= 0.0:
+                    break
+                continue
             if kind == DEFECT_OUTER:
                 # angle of ball j past the spall's leading edge (outer ring fixed: speed 0)
                 ph = thf + off - (de.angle0 + de.speed * tf)
@@ -534,7 +582,14 @@ def _bearing_force_cage(b, t, t_flag, sf, y, sy, cage):
                     if de.off_track == 0.0 or \
                             unit_hash(np.int64(math.floor(g / TWO_PI + 0.25)), de.track_seed) >= de.off_track:
                         g -= TWO_PI * math.floor(g / TWO_PI)
-                        if g < de.span:  # the spot faces the outer race
+                        if edge:  # the patch passes the spot's edges, against either race
+                            d -= _drop_edge(d, de.edge_b, _edge_s(g, de.span, de.width), de.width, de.cd)
+                            if d > 0.0:
+                                gi = g - math.pi
+                                gi -= TWO_PI * math.floor(gi / TWO_PI)
+                                d -= _drop_edge(d, de.edge_b_inner, _edge_s(gi, de.span, de.width), de.width,
+                                                de.cd_inner)
+                        elif g < de.span:  # the spot faces the outer race
                             if geometric:
                                 psi = min(g, de.span - g)
                                 drop = min(_drop_ball_spot(br.ball_radius, br.r_outer, psi, -1.0), de.depth)

@@ -158,6 +158,62 @@ class NumpyModel:
         kept = np.maximum(1.0 - share, 0.0) ** (2.0 / 3.0) * delta  # deflection that gives (1 - f) Q
         return np.where(delta > 0, np.minimum(drop, delta - kept), drop)
 
+    @staticmethod
+    def _patch_share(x, w, b):
+        """Share of a Hertz contact's load (density 1 - ((x' - x) / b)^2 along the track, the
+        pressure integrated across it) inside a groove |x'| < w / 2, the contact centred at ``x``
+        [m] from the groove centre: Gauss-Legendre over the overlap, over the total 4 b / 3."""
+        lo = np.maximum(-w / 2, x - b)
+        hi = np.minimum(w / 2, x + b)
+        nodes, weights = np.polynomial.legendre.leggauss(4)
+        span = np.maximum(hi - lo, 0.0)
+        tot = np.zeros_like(np.asarray(x, float))
+        for xi, wt in zip(nodes, weights):
+            xp = lo + (xi + 1) / 2 * span
+            tot = tot + wt * span / 2 * (1 - ((xp - x) / b) ** 2)
+        return np.clip(tot / (4 * b / 3), 0.0, 1.0)
+
+    def _edge_loss(self, row, delta, x, w, b1, cd):
+        """Deflection loss of balls (deflections ``delta``) whose contact is centred ``x`` from a
+        groove's centre: the groove takes the share f of the Hertz load, b from the ball's own
+        load Q = k_b delta^1.5 (b = b1 Q^(1/3), b1 the half-length at 1 N); the ball keeps (1 - f)
+        of its load, the loss at most the circle-edge drop ``cd``."""
+        delta = np.asarray(delta, float)
+        q = row["kb"] * np.maximum(delta, 0.0) ** 1.5
+        b = b1 * np.cbrt(q)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            f = np.where(delta > 0, self._patch_share(x, w, np.where(b > 0, b, 1.0)), 0.0)
+        kept = (1.0 - f) ** (2.0 / 3.0) * delta
+        return np.where(delta > 0, np.minimum(cd, delta - kept), 0.0)
+
+    def _edge_crossing(self, row, de, tf, off, delta):
+        """``delta`` after a groove crossed progressively by the contact patch (``edge_b`` > 0)."""
+        kb13 = np.cbrt(row["kb"])
+        w = de["width"]
+        if de["kind"] == core.DEFECT_OUTER:
+            rel = _wrap(self._cage(row, tf)[0] + off - de["angle0"] - de["width"] / (2 * row["r_outer"]))
+            return delta - self._edge_loss(row, delta, rel * row["r_outer"], w, de["edge_b"] / kb13, de["cd"])
+        if de["kind"] == core.DEFECT_INNER:
+            rel = _wrap(self._cage(row, tf)[0] + off - self._centre(row, de, tf))
+            cd = float(self._inner_drop(row, de, np.zeros(1))[0])
+            return delta - self._edge_loss(row, delta, rel * row["r_inner"], w, de["edge_b"] / kb13, cd)
+        if de["kind"] == core.DEFECT_BALL:
+            g = float(self._centre(row, de, tf))
+            r_b = row["ball_radius"]
+            if de["off_track"] > 0:
+                half = w / (2 * r_b)
+                if splitmix_unit(math.floor((g + half) / (2 * math.pi) + 0.25), int(de["track_seed"])) < de["off_track"]:
+                    return delta
+            j = de["ball"]
+            out = delta.copy()
+            for face, rr, concave, eb in ((0.0, row["r_outer"], True, de["edge_b"]),
+                                          (math.pi, row["r_inner"], False, de["edge_b_inner"])):
+                x = float(_wrap(g - face)) * r_b
+                cd = self._spot_drop(row, de, 0.0, rr, concave)
+                out[j] -= float(self._edge_loss(row, np.array([out[j]]), x, w, eb / kb13, cd)[0])
+            return out
+        raise SimulationError(f"reference model: defect kind {de['kind']} not implemented")
+
     def phase(self, t):
         """Rotation time phi(t) and speed factor (shaft-speed fluctuation, or a speed table)."""
         if self.speed_table is not None:
@@ -185,7 +241,11 @@ class NumpyModel:
             delta = rx * c + ry * s - row["cr"]                                # eq. 4
             for de in defects:
                 geometric = de["profile"] == core.PROFILE_GEOMETRIC
-                tf = t if (self.t_flag is None or geometric) else self.phase(self.t_flag)[0]
+                edge = de["edge_b"] > 0 and not geometric and de["pit_a1"] == 0
+                tf = t if (self.t_flag is None or geometric or edge) else self.phase(self.t_flag)[0]
+                if edge:
+                    delta = self._edge_crossing(row, de, tf, off, delta)
+                    continue
                 if de["kind"] == core.DEFECT_INNER:
                     rel = _wrap(self._cage(row, tf)[0] + off - self._centre(row, de, tf))
                     drop = self._inner_drop(row, de, rel)

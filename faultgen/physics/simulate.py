@@ -202,13 +202,29 @@ def with_pit(rec, b: Bearing):
     return rec
 
 
+def edge_half_length(b: Bearing, race: str) -> float:
+    """``edge_b`` of a defect record: the Hertz half-length along the track [m^(1/2)] of a contact
+    on ``race`` at unit deflection, b = edge_b d^(1/2) (b = b1 Q^(1/3), Q = k_b d^1.5)."""
+    return b.contact_ellipse(race, 1.0)[1] * b.load_deflection_constant ** (1.0 / 3.0)
+
+
+def with_edge(rec, b: Bearing):
+    """``rec`` with the contact half-lengths of a progressive edge crossing (``defect_edge = 'hertz'``)."""
+    kind = int(rec["kind"])
+    rec["edge_b"] = edge_half_length(b, "inner" if kind == core.DEFECT_INNER else "outer")
+    if kind == core.DEFECT_BALL:
+        rec["edge_b_inner"] = edge_half_length(b, "inner")
+    return rec
+
+
 def scenario_defects(sc: Scenario, b: Bearing, omega_shaft):
     """The defect-table rows of the test bearing for ``sc.fault`` (a '+'-joined set of kinds), in
     the registry's order (:data:`faultgen.physics.faults.REGISTRY`)."""
     kinds = sc.fault_kinds
     rows = [rec for name, kind in REGISTRY.items() if name in kinds for rec in kind.defect_records(sc, b, omega_shaft)]
     # a circular pit narrower than the contact ellipse (defect_shape, every spall of the recording)
-    return [with_pit(rec, b) for rec in rows] if sc.defect_shape == "pit" else rows
+    rows = [with_pit(rec, b) for rec in rows] if sc.defect_shape == "pit" else rows
+    return [with_edge(rec, b) for rec in rows] if sc.defect_edge == "hertz" else rows
 
 
 def single_bearing_system(b: Bearing, theta0=0.0, defects=(), omega_shaft=0.0, lam=0.0):
