@@ -1,10 +1,11 @@
-"""Cost of the stiffness-proportional contact damping (``contact_damping_time``): CPU seconds per
+"""Cost of the contact options (``contact_damping_time``, ``defect_edge``): CPU seconds per
 simulated second of ``integrate`` for the counterpart report's chain (6205, 1796 rpm, housing 2 kg at
 1.5 kHz, 20 N radial, 125 N axial preload, housing_coupling 0.2, fs_int 24 kHz): healthy and 0.021 in
 notches (outer at 6:00, inner, ball), best of 3, on the tree first on PYTHONPATH; one JSON line.
 
     PYTHONPATH=TREE .venv/bin/python benchmarks/contact_damping_timing.py SIM_SECONDS old,default,kramer
-    (old: a tree without the parameter; default: the parameter at 0; kramer: lambda 0, chi 8 us)
+    (old: a tree without the parameters; default: their defaults; kramer: lambda 0, chi 8 us;
+    hertz: defect_edge = hertz)
 """
 import json, math, sys, time
 from faultgen.physics.scenario import Scenario
@@ -18,7 +19,7 @@ kinds = {"healthy": dict(fault="healthy"),
          "inner": dict(fault="inner", inner_defect_width=W, inner_defect_depth=H),
          "ball": dict(fault="ball", ball_defect_width=W, ball_defect_depth=H)}
 settings = {"old": {}, "default": {"contact_damping_time": 0.0},
-            "kramer": {"contact_damping": 0.0, "contact_damping_time": 8e-6}}
+            "kramer": {"contact_damping": 0.0, "contact_damping_time": 8e-6}, "hertz": {"defect_edge": "hertz"}}
 out = {}
 for cfg in configs:
     for k, kw in kinds.items():
