@@ -66,6 +66,8 @@ def test_parameter_columns_take_type_and_si_unit_from_the_table():
             assert unit == "m", name
         elif p.suffix == "deg":
             assert unit == "rad", name
+        elif p.suffix == "us":
+            assert unit == "s", name
         else:
             assert unit == p.unit, name
 
