@@ -68,6 +68,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/cwru_counterpart.py
 	$(PY) benchmarks/bench_ramp.py
 	$(PY) benchmarks/pit_timing.py 0.2 groove,pit
+	$(PY) benchmarks/contact_damping_timing.py 0.2 default,kramer,hertz
 
 figures: $(STAMP)
 	$(PY) -m faultgen.physics.figures --out figures
