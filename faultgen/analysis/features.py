@@ -21,7 +21,6 @@ from __future__ import annotations
 import functools
 
 import numpy as np
-from scipy import signal as _sig
 
 from faultgen.errors import ParameterError
 from faultgen.physics.faults import REGISTRY
@@ -130,6 +129,8 @@ def bandpass(windows, fs: float, band, order: int = 4) -> np.ndarray:
         sos = _butter_sos(int(order), (lo,), "highpass", float(fs))
     else:
         sos = _butter_sos(int(order), (lo, hi), "bandpass", float(fs))
+    from scipy import signal as _sig  # imported on use: a generate process needs none of it (~1 s)
+
     return _sig.sosfiltfilt(sos.copy(), x, axis=-1)  # scipy wants a writable array
 
 
@@ -138,6 +139,8 @@ def _butter_sos(order: int, edges: tuple, btype: str, fs: float) -> np.ndarray:
     """Butterworth second-order sections (read-only: callers copy), designed once per (order,
     edges, type, fs): the kurtogram bands of many windows repeat, and the design costs more than
     the filtering."""
+    from scipy import signal as _sig
+
     sos = _sig.butter(order, edges[0] if len(edges) == 1 else list(edges), btype=btype, fs=fs, output="sos")
     sos.setflags(write=False)
     return sos
@@ -154,6 +157,8 @@ def envelope_spectrum(windows, fs: float, band=None, squared: bool = True, windo
     sinusoidal envelope component ``A cos(2 pi f t)`` appears as a peak of height ~A at f
     (units: input unit^2 for the squared envelope, input unit for the plain one).
     """
+    from scipy import signal as _sig
+
     w = _as_windows(windows)
     if band is not None:
         w = bandpass(w, fs, band)

@@ -13,9 +13,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.signal as ssig
 
-from faultgen.core.signals import add_sine_tables
+from faultgen.core.signals import add_sine_tables, lfilter, resample_poly
 from faultgen.parameters import PARAMETERS, PATH_MODES
 
 
@@ -27,7 +26,7 @@ def sensor_resonance(a_base: np.ndarray, fs: float, f_n: float, zeta: float) -> 
     if not 0 < f_n < fs / 2:
         raise ValueError(f"sensor resonance {f_n} Hz must lie below the internal Nyquist {fs / 2} Hz")
     b, a = resonance_coefficients(f_n, zeta, fs)
-    return ssig.lfilter(b, a, a_base)
+    return lfilter(b, a, a_base)
 
 
 def resonance_coefficients(f_n: float, zeta: float, fs: float):
@@ -77,7 +76,7 @@ def transfer_path(a: np.ndarray, fs: float, modes) -> np.ndarray:
         if not 0 < f_n < fs / 2:
             raise ValueError(f"path mode {f_n} Hz must lie below the internal Nyquist {fs / 2} Hz")
         b, den = path_mode_coefficients(f_n, zeta, fs)
-        out = out + gain * ssig.lfilter(b, den, a)
+        out = out + gain * lfilter(b, den, a)
     return out
 
 
@@ -365,7 +364,7 @@ def recorded_segment(values: np.ndarray, fs_recorded: float, n: int, fs: float, 
     """``n`` samples at ``fs`` [Hz] of a recorded signal ``values`` (at ``fs_recorded``), its mean
     removed.  The segment starts ``offset`` x the free room (the recording less the segment and the
     resampling margins) into the recording; it is resampled by a polyphase Kaiser FIR
-    (``scipy.signal.resample_poly``, the rational ratio fs / fs_recorded) from its own samples and
+    (:func:`faultgen.core.signals.resample_poly`, zero ends, the ratio fs / fs_recorded) from its own samples and
     :data:`SEGMENT_MARGIN` x down more at each end, so that no filter edge reaches a kept sample.  It
     never wraps round (a join could look like an impact): a recording too short is a ValueError."""
     from fractions import Fraction
@@ -385,7 +384,7 @@ def recorded_segment(values: np.ndarray, fs_recorded: float, n: int, fs: float, 
     if margin == 0:
         seg = values[start:start + n]
     else:
-        y = ssig.resample_poly(values[start - margin:start + need + margin], up, down)
+        y = resample_poly(values[start - margin:start + need + margin], up, down, pad="zero")
         first = margin * up // down  # = SEGMENT_MARGIN * up: the segment's first sample, exactly
         seg = y[first:first + n]
     return seg - seg.mean()

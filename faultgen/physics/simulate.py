@@ -10,9 +10,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.optimize as sopt
-import scipy.signal as ssig
 
 from faultgen import core
+from faultgen.core.signals import resample_poly
 from faultgen.physics.bearing import Bearing
 from faultgen.physics import profiles
 from faultgen.physics.faults import REGISTRY, kind_of_code
@@ -21,7 +21,7 @@ from faultgen.physics.rig import get_rig
 from faultgen.physics.scenario import Scenario
 
 G = 9.80665  # m/s^2
-#: Internal output grid = OVERSAMPLE x fs (content above fs_int/2 is negligible: modes < 4 kHz), decimated by a Kaiser FIR (scipy resample_poly).
+#: Internal output grid = OVERSAMPLE x fs (content above fs_int/2 is negligible: modes < 4 kHz), decimated by a Kaiser FIR (core.signals.resample_poly).
 OVERSAMPLE = 2
 #: Displacement above which a run is declared divergent [m] (100x any clearance + deflection).
 DIVERGENCE_LIMIT = 1e-3
@@ -591,7 +591,7 @@ def decimate(x: np.ndarray, q: int) -> np.ndarray:
     """Anti-aliased decimation by integer q (Kaiser FIR, zero phase, linear end padding)."""
     if q == 1:
         return x
-    return ssig.resample_poly(x, 1, q, axis=-1, padtype="line")
+    return resample_poly(x, 1, q, pad="line")
 
 
 def add_noise(x: np.ndarray, snr_db, rng: np.random.Generator) -> np.ndarray:
