@@ -2,12 +2,14 @@
 throughput (0 vs 2 workers).
 
     .venv/bin/python benchmarks/bench_generate.py [--recordings 64] [--e2e 200] [--scaling 200] [--baseline 77a5289]
+        [--repeat 3] [--jobs 1,2]
 
 End to end: ``generate`` of the first ``--e2e`` recordings of the baseline commit's sim2real recipe
 (the same work for both; this tree's recipe adds background components, timed on its own after),
 this tree and the baseline commit in alternating subprocesses (process start-up, numba cache load, equilibrium,
-integration, measurement chain, decimation, Parquet), simulated seconds per wall second with 1 and
-2 jobs (goal: >= 2x the baseline), and whether 1 and 2 jobs give the same shard bytes.  Scaling:
+integration, measurement chain, decimation, Parquet), simulated seconds per wall second with each
+``--jobs`` count (goal: >= 2x the baseline), best of ``--repeat``, with the CPU seconds of the main
+process (all of the work with one job), and whether 1 and 2 jobs give the same shard bytes.  Scaling:
 this tree, ``--scaling`` sim2real recordings, 1 vs 2 jobs (goal: >= 1.8x).
 """
 from __future__ import annotations
@@ -29,7 +31,10 @@ def main(argv=None):
     p.add_argument("--e2e", type=int, default=200, help="sim2real recordings for the baseline comparison (0: skip)")
     p.add_argument("--scaling", type=int, default=200, help="sim2real recordings for 1 vs 2 jobs (0: skip)")
     p.add_argument("--baseline", default=None, help="commit to compare with (default: baseline.DEFAULT_BASELINE)")
+    p.add_argument("--repeat", type=int, default=3, help="alternating runs of each tree per job count (best kept)")
+    p.add_argument("--jobs", default="1,2", help="job counts of the end-to-end comparison, comma-separated")
     a = p.parse_args(argv)
+    job_counts = [int(j) for j in a.jobs.split(",")]
     import baseline as bl
 
     if a.e2e:
@@ -40,16 +45,22 @@ def main(argv=None):
         same_recipe = str(trees["baseline"] / "datasets" / "sim2real.toml")
         for name, path in trees.items():  # build / load each tree's numba cache outside the timings
             bl.run(path, "_gen_timing.py", same_recipe, 2, 1)
-        res = {jobs: bl.best_of(trees, "_gen_timing.py", (same_recipe, a.e2e, jobs), 2, "wall_s") for jobs in (1, 2)}
-        for jobs in (1, 2):
-            b, c = res[jobs]["baseline"]["sim_s_per_wall_s"], res[jobs]["this tree"]["sim_s_per_wall_s"]
-            print(f"sim2real recipe of {commit}, {a.e2e} recordings, jobs={jobs}: baseline {b:.2f} simulated s per "
-                  f"wall s, this tree {c:.2f}: {c / b:.2f}x (alternating subprocesses, best of 2)")
-        same = res[1]["this tree"]["sha256"] == res[2]["this tree"]["sha256"]
-        print(f"GOAL end-to-end sim2real >= 2x baseline: {res[2]['this tree']['sim_s_per_wall_s'] / res[2]['baseline']['sim_s_per_wall_s']:.2f}x "
-              f"with 2 jobs; same shard bytes with 1 and 2 jobs: {same}")
-        now = bl.run(bl.ROOT, "_gen_timing.py", "sim2real", a.e2e, 2)
-        print(f"this tree's own sim2real recipe (fault elsewhere, comb jitter), {a.e2e} recordings, jobs=2: "
+        res = {jobs: bl.best_of(trees, "_gen_timing.py", (same_recipe, a.e2e, jobs), a.repeat, "wall_s")
+               for jobs in job_counts}
+        for jobs in job_counts:
+            b, c = res[jobs]["baseline"], res[jobs]["this tree"]
+            print(f"sim2real recipe of {commit}, {a.e2e} recordings, jobs={jobs}: baseline {b['sim_s_per_wall_s']:.2f} "
+                  f"simulated s per wall s ({b['wall_s']:.2f} wall s, {b['cpu_s']:.2f} CPU s of the main process), "
+                  f"this tree {c['sim_s_per_wall_s']:.2f} ({c['wall_s']:.2f} wall s, {c['cpu_s']:.2f} CPU s): "
+                  f"{c['sim_s_per_wall_s'] / b['sim_s_per_wall_s']:.2f}x wall, {b['cpu_s'] / c['cpu_s']:.2f}x CPU "
+                  f"(alternating subprocesses, best of {a.repeat})")
+        top = job_counts[-1]
+        print(f"GOAL end-to-end sim2real >= 2x baseline: "
+              f"{res[top]['this tree']['sim_s_per_wall_s'] / res[top]['baseline']['sim_s_per_wall_s']:.2f}x with {top} job(s)")
+        if 1 in res and 2 in res:
+            print(f"same shard bytes with 1 and 2 jobs: {res[1]['this tree']['sha256'] == res[2]['this tree']['sha256']}")
+        now = bl.run(bl.ROOT, "_gen_timing.py", "sim2real", a.e2e, top)
+        print(f"this tree's own sim2real recipe (fault elsewhere, comb jitter), {a.e2e} recordings, jobs={top}: "
               f"{now['sim_s_per_wall_s']:.2f} simulated s per wall s")
     if a.scaling:
         r1, r2 = {}, {}
