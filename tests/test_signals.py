@@ -45,3 +45,17 @@ def test_generation_path_imports_no_scipy_signal():
             "faultgen.analysis.visibility, faultgen.io.parquet; print('scipy.signal' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_compile_kernels_compiles_the_signatures_the_filters_use():
+    """warm_up compiles each kernel once with the argument types the measurement chain passes: the
+    filters afterwards add no signature (a worker would compile it again)."""
+    from faultgen.core.dynamics import cache_ready
+
+    signals.compile_kernels()
+    x = np.random.default_rng(2).standard_normal(3000)
+    signals.resample_poly(x, 1, 2)
+    signals.resample_poly(x[::2], 160, 147, pad="zero")
+    signals.lfilter(*ss.butter(2, 0.1), x)
+    assert all(len(k.signatures) == 1 for k in signals.KERNELS)
+    assert cache_ready(also=signals.KERNELS)

@@ -169,3 +169,15 @@ def resample_poly(x, up: int, down: int, pad: str = "line") -> np.ndarray:
     for i in range(rows.shape[0]):
         out[i] = _polyphase(rows[i], h_phases, up, down, first, n_out, pad == "line")
     return out.reshape(x.shape[:-1] + (n_out,))
+
+
+#: The compiled kernels of this module (:func:`faultgen.physics.simulate.warm_up` compiles them once).
+KERNELS = (add_sine_tables, _tdf2, _polyphase)
+
+
+def compile_kernels():
+    """Call every kernel of :data:`KERNELS` once on tiny inputs (compiles, or loads numba's cache)."""
+    z = np.zeros((0, 1))
+    add_sine_tables(np.zeros(1), np.zeros(0), z, z, z, z)
+    _tdf2(np.array([1.0, 0.0]), np.array([1.0, 0.0]), np.zeros(1))
+    _polyphase(np.zeros(2), np.zeros(2), 1, 2, 0, 1, True)

@@ -498,10 +498,9 @@ def _warm_up(recipe: Recipe, pending: ShardPlan, in_process: bool, log):
     if not in_process:
         try:
             from faultgen.core.dynamics import cache_ready
-            from faultgen.core.signals import add_sine_tables
+            from faultgen.core.signals import KERNELS
 
-            if cache_ready(recipe.scenario(pending.recordings[0], pending.faults[0])[0].integrator,
-                           also=(add_sine_tables,)):
+            if cache_ready(recipe.scenario(pending.recordings[0], pending.faults[0])[0].integrator, also=KERNELS):
                 return
         except Exception:  # noqa: BLE001 - the core's cache check moved or failed: warm_up decides
             pass

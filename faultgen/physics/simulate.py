@@ -784,15 +784,15 @@ def warm_up(sc: Scenario | None = None, log=None) -> bool:
     """Compile the numba core in this process when numba's cache does not hold it (else do nothing),
     so that processes started afterwards load it instead of each compiling: :func:`build_system` of
     ``sc`` (default: an outer-race Scenario) and 2 ms of :func:`integrate` with its integrator, and
-    the sine-table kernel of the rig background.  Says so first, in one line to ``log`` (default:
-    stderr).  Returns whether it compiled."""
+    the measurement chain's kernels (:data:`faultgen.core.signals.KERNELS`).  Says so first, in one
+    line to ``log`` (default: stderr).  Returns whether it compiled."""
     import sys
 
+    from faultgen.core import signals
     from faultgen.core.dynamics import cache_ready
-    from faultgen.core.signals import add_sine_tables
 
     sc = Scenario(fault="outer") if sc is None else sc
-    if cache_ready(sc.integrator, also=(add_sine_tables,)):
+    if cache_ready(sc.integrator, also=signals.KERNELS):
         return False
     msg = f"compiling the numba core (first use only, ~{COMPILE_ESTIMATE_S} s)..."
     if log is None:
@@ -800,6 +800,5 @@ def warm_up(sc: Scenario | None = None, log=None) -> bool:
     else:
         log(msg)
     integrate(build_system(sc), sc, t_start=0.0, t_stop=0.002, fs_int=sc.fs * OVERSAMPLE)
-    z = np.zeros((0, 1))
-    add_sine_tables(np.zeros(1), np.zeros(0), z, z, z, z)
+    signals.compile_kernels()
     return True
