@@ -56,13 +56,14 @@ test-all: $(STAMP)
 	$(PY) -m pytest -q -n $(TEST_WORKERS) tests
 
 # prints the goal ratios: core vs solve_ivp RK45, this tree vs the baseline commit (core and
-# end-to-end sim2real generation), 1 vs 2 jobs, the output change vs the baseline, and the
-# analysis hot spots of training and real-data evaluation (kurtogram, bootstrap, time features) vs
-# the commit before their speed-ups
+# end-to-end sim2real generation; one job against f28fa24 on its own recipe: issue 32), 1 vs 2
+# jobs, the output change vs the baseline, and the analysis hot spots of training and real-data
+# evaluation (kurtogram, bootstrap, time features) vs the commit before their speed-ups
 bench: $(STAMP)
 	$(PY) benchmarks/bench_integrators.py
 	$(PY) benchmarks/bench_compile.py
 	$(PY) benchmarks/bench_generate.py
+	$(PY) benchmarks/bench_generate.py --baseline f28fa24 --e2e 40 --scaling 0 --recordings 0 --jobs 1
 	$(PY) benchmarks/output_change.py
 	$(PY) benchmarks/bench_analysis.py
 	$(PY) benchmarks/cwru_counterpart.py
