@@ -10,8 +10,9 @@ each kernel: the first recording's integration and equilibrium less the second's
 equilibrium (inside build_system), the rest of build_system, integration, rig background, path
 modes and sensor resonance, decimation, static visibility, metadata, the per-recording set-up of
 the generator (recipe draw, row assembly), Parquet (table, compression, checksum) and the
-generator's own set-up and manifest.  Shares are of the whole wall time, imports included.
-CPU seconds of the process are printed beside the wall time (the machine may be shared).
+generator's own set-up and manifest.  Shares are of the whole wall time, imports included; each
+stage's CPU seconds of the process are printed beside its wall seconds (on a shared machine the
+CPU column is the steadier one, and its shares are of the process's CPU time).
 """
 from __future__ import annotations
 
@@ -26,24 +27,27 @@ import tempfile  # noqa: E402
 from collections import defaultdict  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-T = defaultdict(float)
+T = defaultdict(float)  # wall seconds per stage
+C = defaultdict(float)  # CPU seconds of the process per stage
 N = defaultdict(int)
 _stack: list = []  # the running timed stages: a stage's time is its own, less the stages inside it
 
 
 def timed(name, fn):
     def wrapper(*a, **k):
-        t0 = time.perf_counter()
-        _stack.append(0.0)
+        t0, c0 = time.perf_counter(), time.process_time()
+        _stack.append([0.0, 0.0])
         try:
             return fn(*a, **k)
         finally:
-            dt = time.perf_counter() - t0
+            dt, dc = time.perf_counter() - t0, time.process_time() - c0
             inner = _stack.pop()
-            T[name] += dt - inner
+            T[name] += dt - inner[0]
+            C[name] += dc - inner[1]
             N[name] += 1
             if _stack:
-                _stack[-1] += dt
+                _stack[-1][0] += dt
+                _stack[-1][1] += dc
     return wrapper
 
 
@@ -52,16 +56,18 @@ def main(argv=None):
     p.add_argument("--recordings", type=int, default=40)
     p.add_argument("--recipe", default=str(Path(__file__).resolve().parents[1] / "datasets" / "sim2real.toml"))
     a = p.parse_args(argv)
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     import faultgen.dataset.generate as gen
     from faultgen.dataset.recipe import Recipe
     T["imports: generator (recipe, numpy)"] = time.perf_counter() - t
-    t = time.perf_counter()
+    C["imports: generator (recipe, numpy)"] = time.process_time() - c
+    t, c = time.perf_counter(), time.process_time()
     import faultgen.io.parquet as pqio
     import faultgen.physics.recording as recording
     import faultgen.physics.sensors as sensors
     import faultgen.physics.simulate as simmod
     T["imports: simulator (scipy, numba, pyarrow)"] = time.perf_counter() - t
+    C["imports: simulator (scipy, numba, pyarrow)"] = time.process_time() - c
 
     simmod.static_equilibrium = timed("static equilibrium", simmod.static_equilibrium)
     simmod.build_system = timed("build_system, rest", simmod.build_system)
@@ -84,26 +90,32 @@ def main(argv=None):
     sc = recipe.scenario(0, recipe.classes_and_splits()[0][0])[0]
     lap = []
     for _ in range(2):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         simmod.integrate(simmod.build_system(sc), sc, t_start=0.0, t_stop=0.002)
-        lap.append(time.perf_counter() - t)
+        lap.append((time.perf_counter() - t, time.process_time() - c))
     for k in list(T):
         if not k.startswith("imports"):
-            T[k] = 0.0
-    T["numba cache load (first calls)"] = lap[0] - lap[1]
+            T[k] = C[k] = 0.0
+    T["numba cache load (first calls)"] = lap[0][0] - lap[1][0]
+    C["numba cache load (first calls)"] = lap[0][1] - lap[1][1]
     with tempfile.TemporaryDirectory() as d:
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         m = gen.generate(recipe, Path(d) / "out", jobs=1, progress=False, make_card=False, log=lambda msg: None)
+        rest = ("imports", "numba")
         T["generator: set-up, manifest, rest"] = time.perf_counter() - t - sum(
-            v for k, v in T.items() if not k.startswith(("imports", "numba")))
+            v for k, v in T.items() if not k.startswith(rest))
+        C["generator: set-up, manifest, rest"] = time.process_time() - c - sum(
+            v for k, v in C.items() if not k.startswith(rest))
     wall = time.perf_counter() - T0
-    T["recipe load, process rest"] = wall - sum(T.values())
     cpu = time.process_time() - C0
+    T["recipe load, process rest"] = wall - sum(T.values())
+    C["recipe load, process rest"] = cpu - sum(v for k, v in C.items() if k != "recipe load, process rest")
     sim_s = m["generation"]["simulated_s"]
     print(f"{a.recordings} recordings of {a.recipe}, {sim_s:.1f} simulated s, one job: {wall:.2f} wall s "
           f"({sim_s / wall:.2f} simulated s per wall s), {cpu:.2f} CPU s of the process")
-    for k, v in sorted(T.items(), key=lambda kv: -kv[1]):
-        print(f"  {k:42s} {v:7.3f} s  {v / wall:6.1%}")
+    print(f"  {'stage':42s} {'wall s':>7s} {'share':>6s} {'CPU s':>7s} {'share':>6s}")
+    for k, v in sorted(T.items(), key=lambda kv: -C[kv[0]]):
+        print(f"  {k:42s} {v:7.3f} {v / wall:6.1%} {C[k]:7.3f} {C[k] / cpu:6.1%}")
 
 
 if __name__ == "__main__":
