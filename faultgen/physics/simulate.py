@@ -10,9 +10,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.optimize as sopt
-import scipy.signal as ssig
 
 from faultgen import core
+from faultgen.core.signals import resample_poly
 from faultgen.physics.bearing import Bearing
 from faultgen.physics import profiles
 from faultgen.physics.faults import REGISTRY, kind_of_code
@@ -21,7 +21,7 @@ from faultgen.physics.rig import get_rig
 from faultgen.physics.scenario import Scenario
 
 G = 9.80665  # m/s^2
-#: Internal output grid = OVERSAMPLE x fs (content above fs_int/2 is negligible: modes < 4 kHz), decimated by a Kaiser FIR (scipy resample_poly).
+#: Internal output grid = OVERSAMPLE x fs (content above fs_int/2 is negligible: modes < 4 kHz), decimated by a Kaiser FIR (core.signals.resample_poly).
 OVERSAMPLE = 2
 #: Displacement above which a run is declared divergent [m] (100x any clearance + deflection).
 DIVERGENCE_LIMIT = 1e-3
@@ -609,7 +609,7 @@ def decimate(x: np.ndarray, q: int) -> np.ndarray:
     """Anti-aliased decimation by integer q (Kaiser FIR, zero phase, linear end padding)."""
     if q == 1:
         return x
-    return ssig.resample_poly(x, 1, q, axis=-1, padtype="line")
+    return resample_poly(x, 1, q, pad="line")
 
 
 def add_noise(x: np.ndarray, snr_db, rng: np.random.Generator) -> np.ndarray:
@@ -802,15 +802,15 @@ def warm_up(sc: Scenario | None = None, log=None) -> bool:
     """Compile the numba core in this process when numba's cache does not hold it (else do nothing),
     so that processes started afterwards load it instead of each compiling: :func:`build_system` of
     ``sc`` (default: an outer-race Scenario) and 2 ms of :func:`integrate` with its integrator, and
-    the sine-table kernel of the rig background.  Says so first, in one line to ``log`` (default:
-    stderr).  Returns whether it compiled."""
+    the measurement chain's kernels (:data:`faultgen.core.signals.KERNELS`).  Says so first, in one
+    line to ``log`` (default: stderr).  Returns whether it compiled."""
     import sys
 
+    from faultgen.core import signals
     from faultgen.core.dynamics import cache_ready
-    from faultgen.core.signals import add_sine_tables
 
     sc = Scenario(fault="outer") if sc is None else sc
-    if cache_ready(sc.integrator, also=(add_sine_tables,)):
+    if cache_ready(sc.integrator, also=signals.KERNELS):
         return False
     msg = f"compiling the numba core (first use only, ~{COMPILE_ESTIMATE_S} s)..."
     if log is None:
@@ -818,6 +818,5 @@ def warm_up(sc: Scenario | None = None, log=None) -> bool:
     else:
         log(msg)
     integrate(build_system(sc), sc, t_start=0.0, t_stop=0.002, fs_int=sc.fs * OVERSAMPLE)
-    z = np.zeros((0, 1))
-    add_sine_tables(np.zeros(1), np.zeros(0), z, z, z, z)
+    signals.compile_kernels()
     return True
