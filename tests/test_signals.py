@@ -50,7 +50,7 @@ def test_generation_path_imports_no_scipy_signal():
 def test_compile_kernels_compiles_the_signatures_the_filters_use():
     """warm_up compiles each kernel once with the argument types the measurement chain passes: the
     filters afterwards add no signature (a worker would compile it again)."""
-    from faultgen.core.dynamics import cache_ready
+    from faultgen.core.dynamics import on_disk
 
     signals.compile_kernels()
     x = np.random.default_rng(2).standard_normal(3000)
@@ -58,4 +58,4 @@ def test_compile_kernels_compiles_the_signatures_the_filters_use():
     signals.resample_poly(x[::2], 160, 147, pad="zero")
     signals.lfilter(*ss.butter(2, 0.1), x)
     assert all(len(k.signatures) == 1 for k in signals.KERNELS)
-    assert cache_ready(also=signals.KERNELS)
+    assert on_disk(signals.KERNELS)  # saved: a worker loads them

@@ -1280,9 +1280,15 @@ def cache_ready(integrator: str = "dopri", also=()) -> bool:
     compiled in this process or held, current (same source), in numba's on-disk cache: then a first
     call loads it and does not compile."""
     steps = _rk4_steps if integrator == "rk4" else _DOPRI_STEPS[EMIT_DENSE]
-    for d in (_rhs, _acc_rows, steps, _DOPRI_STEPS[EMIT_DENSE], _bearings_needed, _diverged, rhs, static_residual,
-              *also):
-        if d.overloads:
+    return on_disk((_rhs, _acc_rows, steps, _DOPRI_STEPS[EMIT_DENSE], _bearings_needed, _diverged, rhs,
+                    static_residual, *also), or_compiled=True)
+
+
+def on_disk(dispatchers, or_compiled: bool = False) -> bool:
+    """Whether every dispatcher's compiled code is in numba's on-disk cache, current (same source)
+    -- or, with ``or_compiled``, compiled in this process."""
+    for d in dispatchers:
+        if or_compiled and d.overloads:
             continue
         try:
             if not d._cache._cache_file._load_index():  # {} when missing or stale (numba checks the source stamp)
