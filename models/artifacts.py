@@ -146,23 +146,29 @@ class FeatureModel(TrainedModel):
     ``time_features=False`` leaves out its time-domain columns
     (:data:`faultgen.analysis.features.TIME_FEATURE_NAMES`): envelope-line ratios only;
     ``band_time_features=True`` appends the same time-domain features of each window's envelope band
-    (:func:`baselines.band_time_features`, ``envelope_band='kurtogram'``)."""
+    (:func:`baselines.band_time_features`, ``envelope_band='kurtogram'``); ``ball_spot_features=True``
+    appends, for classes with ``ball``, the FTF comb, odd-BSF and cage lines of a ball spot
+    (:func:`baselines.ball_spot_window_features`); ``expert_features=True`` appends the untrained
+    expert's per-family scores (:func:`baselines.expert_window_features`)."""
 
     kind = "sklearn"
 
     def __init__(self, name, spec, classes=DEFAULT_CLASSES, n_harmonics: int = baselines.N_HARMONICS,
                  mode: str = MULTICLASS, envelope_band: str = baselines.ENVELOPE_BAND,
-                 time_features: bool = True, band_time_features: bool = False):
+                 time_features: bool = True, band_time_features: bool = False,
+                 ball_spot_features: bool = False, expert_features: bool = False):
         if name not in baselines.FEATURE_MODELS:
             raise FaultgenError(f"unknown feature model {name!r}; expected one of {baselines.FEATURE_MODELS}")
         super().__init__(name, spec, classes, mode)
         self.n_harmonics = int(n_harmonics)
         self.envelope_band = baselines.check_envelope_band(envelope_band)
-        for field, v in (("time_features", time_features), ("band_time_features", band_time_features)):
+        for field, v in (("time_features", time_features), ("band_time_features", band_time_features),
+                         ("ball_spot_features", ball_spot_features), ("expert_features", expert_features)):
             if not isinstance(v, (bool, np.bool_)):
                 raise ParameterError(field, v, "must be true or false")
         baselines.check_band_time_features(band_time_features, self.envelope_band)
         self.time_features, self.band_time_features = bool(time_features), bool(band_time_features)
+        self.ball_spot_features, self.expert_features = bool(ball_spot_features), bool(expert_features)
         self.pipeline = None
         self.feature_names = None
 
@@ -170,6 +176,12 @@ class FeatureModel(TrainedModel):
         X, names = baselines.window_features(windows, self.n_harmonics, self.classes, self.envelope_band)
         if self.band_time_features:
             Xb, nb = baselines.band_time_features(windows, self.n_harmonics, self.envelope_band)
+            X, names = np.hstack([X, Xb]), names + nb
+        if self.ball_spot_features and baselines.BALL_SPOT_FAMILY in self.classes:
+            Xb, nb = baselines.ball_spot_window_features(windows, self.n_harmonics, self.envelope_band)
+            X, names = np.hstack([X, Xb]), names + nb
+        if self.expert_features:
+            Xb, nb = baselines.expert_window_features(windows, baselines.expert_families(self.classes))
             X, names = np.hstack([X, Xb]), names + nb
         if self.time_features:
             return X, names
@@ -193,6 +205,7 @@ class FeatureModel(TrainedModel):
 
         self.info = {**sel, "seed": int(seed), "n_harmonics": self.n_harmonics, "envelope_band": self.envelope_band,
                      "time_features": self.time_features, "band_time_features": self.band_time_features,
+                     "ball_spot_features": self.ball_spot_features, "expert_features": self.expert_features,
                      "source_features": source_feature_stats(Xtr[keep])}  # for faultgen adapt (models/adapt.py)
         return self
 
@@ -217,6 +230,7 @@ class FeatureModel(TrainedModel):
         cfg.update({"feature_names": self.feature_names, "n_harmonics": self.n_harmonics,
                     "envelope_band": self.envelope_band, "time_features": self.time_features,
                     "band_time_features": self.band_time_features,
+                    "ball_spot_features": self.ball_spot_features, "expert_features": self.expert_features,
                     "sklearn_version": sklearn.__version__, "skops_version": skops.__version__,
                     "file": SKOPS_FILE, "security": TRUST_NOTE})
         (d / CONFIG_FILE).write_text(json.dumps(cfg, indent=2))
@@ -232,7 +246,9 @@ class FeatureModel(TrainedModel):
                 int(cfg.get("n_harmonics", baselines.N_HARMONICS)), mode=cfg["mode"],
                 envelope_band=cfg.get("envelope_band", "full"),  # folders before the option: full band
                 time_features=bool(cfg.get("time_features", True)),  # and every feature
-                band_time_features=bool(cfg.get("band_time_features", False)))
+                band_time_features=bool(cfg.get("band_time_features", False)),
+                ball_spot_features=bool(cfg.get("ball_spot_features", False)),  # folders before the options:
+                expert_features=bool(cfg.get("expert_features", False)))  # without them
         path = sklearn_model_file(d)
         pipe = _read_skops(path) if path.name == SKOPS_FILE else _read_pickle(path, trust_pickle)
         names = cfg.get("feature_names")

@@ -257,3 +257,65 @@ def window_features(windows, n_harmonics: int = N_HARMONICS, families=(), envelo
         X = np.where(np.isfinite(X), X, np.nan)
         windows.cache[key] = (X, names)
     return windows.cache[key]
+
+
+#: The family whose spot features :func:`ball_spot_window_features` adds (a class of that name).
+BALL_SPOT_FAMILY = "ball"
+
+
+def ball_spot_window_features(windows, n_harmonics: int = N_HARMONICS, envelope_band: str = ENVELOPE_BAND):
+    """``(X, names)``: log10 of :func:`faultgen.analysis.features.ball_spot_features` (the FTF comb
+    round 2 x BSF, odd BSF multiples, cage lines) of each window's envelope signal
+    (:func:`envelope_windows`), named ``log10_<name>``; lines above fs/2 count as featureless (ratio
+    1).  Needs every window's BSF and FTF orders.  Cached."""
+    from faultgen.analysis.features import ball_spot_features
+
+    from .windows import ORDER_NAMES
+
+    key = ("ball_spot_features", int(n_harmonics), check_envelope_band(envelope_band))
+    if key not in windows.cache:
+        o = {k: windows.orders[:, ORDER_NAMES.index(k)] for k in ("bsf", "ftf")}
+        if not all(np.all(v > 0) for v in o.values()):
+            from faultgen.errors import FaultgenError
+
+            raise FaultgenError("the ball-spot features need bsf_hz and ftf_hz (or the bearing geometry) in every row")
+        f = ball_spot_features(envelope_windows(windows, n_harmonics, envelope_band), windows.fs, windows.rpm, o)
+        X = np.column_stack([np.log10(np.maximum(np.nan_to_num(v, nan=1.0), 1e-12)) for v in f.values()])
+        windows.cache[key] = (np.where(np.isfinite(X), X, np.nan), [f"log10_{k}" for k in f])
+    return windows.cache[key]
+
+
+#: Prefix of the untrained expert's family scores as features (:func:`expert_window_features`).
+EXPERT_PREFIX = "expert_"
+
+
+def expert_families(classes) -> tuple:
+    """The fault families of ``classes`` the classical diagnoser scores (:data:`models.diagnoser.FAMILIES`)."""
+    from .diagnoser import FAMILIES
+
+    return tuple(f for f in FAMILIES if f in classes)
+
+
+def expert_window_features(windows, families):
+    """``(X, names)``: log10 of the untrained expert's family scores
+    (:func:`models.diagnoser.family_scores` with its default settings: each window's own kurtogram
+    band, harmonic ratios, sideband ratios for inner and ball) for every family of ``families``
+    (:func:`expert_families`), named ``expert_<family>``.  A physics-informed input: the statistic
+    the training-free diagnoser decides on, before any threshold.  Cached."""
+    from .diagnoser import FREQ_COLUMNS, family_scores
+
+    fams = tuple(families)
+    if not fams:
+        raise ParameterError("families", list(families), "the expert features need at least one fault family")
+    key = ("expert_features", fams)
+    if key not in windows.cache:
+        meta = np.column_stack([windows.rpm, windows.freqs_hz()])
+        X = np.full((len(windows), len(fams)), np.nan)
+        for i in range(len(windows)):
+            fr = dict(zip(FREQ_COLUMNS, meta[i]))
+            s = family_scores(windows.X[i], float(windows.fs), fr, fams)
+            X[i] = [s[f] for f in fams]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            X = np.log10(np.where(X > 0, X, np.nan))
+        windows.cache[key] = (np.where(np.isfinite(X), X, np.nan), [EXPERT_PREFIX + f for f in fams])
+    return windows.cache[key]

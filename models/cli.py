@@ -37,7 +37,8 @@ def cmd_train(a):
     m = train(a.data, model=a.model, out_dir=a.out, seed=a.seed, epochs=a.epochs, batch_size=a.batch_size,
               lr=a.lr, patience=a.patience, prewhiten=a.prewhiten, cnn_input=a.cnn_input, cnn_networks=a.cnn_networks, min_visibility=a.min_visibility,
               envelope_band=a.envelope_band, time_features=a.time_features,
-              band_time_features=a.band_time_features,
+              band_time_features=a.band_time_features, ball_spot_features=a.ball_spot_features,
+              expert_features=a.expert_features,
               channel=a.channel, window=a.window, hop=a.hop, progress=not a.quiet, multi_label=a.multi_label)
     summary = {}
     for name, r in m["models"].items():
@@ -159,6 +160,12 @@ def register(sub):
     s.add_argument("--band-time-features", action="store_true", default=None,
                    help="logreg/forest/gboost: append the same time-domain features of each window's "
                         "kurtogram band (needs --envelope-band kurtogram)")
+    s.add_argument("--ball-spot-features", action=argparse.BooleanOptionalAction, default=None,
+                   help="logreg/forest/gboost, classes with ball: with or without the envelope lines of a ball "
+                        "spot (FTF comb round 2 BSF, odd BSF multiples, cage lines; default: without)")
+    s.add_argument("--expert-features", action=argparse.BooleanOptionalAction, default=None,
+                   help="logreg/forest/gboost: with or without the untrained expert's per-family envelope scores "
+                        "as inputs (default: without)")
     s.add_argument("--min-visibility", type=float, default=None, metavar="FRACTION",
                    help="drop faulty train/validation recordings whose static fault visibility (share of the "
                         "ball load lost in the spall) is below this; the test split stays whole")

@@ -131,7 +131,8 @@ def train(data_dir, model="all", out_dir="runs/default", seed: int = 0, epochs: 
           min_visibility: float | None = None, multi_label: bool | None = None,
           cnn_input: str | None = None, envelope_band: str | None = None,
           cnn_networks: int | None = None, time_features: bool | None = None,
-          band_time_features: bool | None = None, target: str | None = None) -> dict:
+          band_time_features: bool | None = None, target: str | None = None,
+          ball_spot_features: bool | None = None, expert_features: bool | None = None) -> dict:
     """Train ``model`` (``'all'`` or one of :data:`models.MODEL_NAMES`) on ``data_dir``.
 
     ``epochs``/``batch_size``/``lr``/``patience``/``prewhiten`` are CNN settings (defaults
@@ -141,7 +142,9 @@ def train(data_dir, model="all", out_dir="runs/default", seed: int = 0, epochs: 
     ``envelope_band`` (feature models: ``'full'``, the default, or ``'kurtogram'``,
     :func:`models.baselines.envelope_windows`) is where their envelope features are taken;
     ``time_features=False`` leaves their time-domain features out (default: with them);
-    ``band_time_features=True`` appends those of each window's kurtogram band (default: not).
+    ``band_time_features=True`` appends those of each window's kurtogram band (default: not);
+    ``ball_spot_features`` / ``expert_features``: with or without the ball-spot envelope lines and the
+    untrained expert's family scores (:class:`models.artifacts.FeatureModel`; None: its default).
     ``channel``/``window``/``hop``/``fs`` override :func:`resolve_spec`.  ``min_visibility`` drops
     faulty train/validation recordings whose static fault visibility is below it
     (:func:`models.data.drop_invisible`; the test split is kept whole).  ``multi_label``: None
@@ -211,7 +214,9 @@ def train(data_dir, model="all", out_dir="runs/default", seed: int = 0, epochs: 
     feat_seconds = None
     band = baselines.ENVELOPE_BAND if envelope_band is None else envelope_band
     feature_kw = {"envelope_band": band, **{k: v for k, v in (("time_features", time_features),
-                                                               ("band_time_features", band_time_features))
+                                                               ("band_time_features", band_time_features),
+                                                               ("ball_spot_features", ball_spot_features),
+                                                               ("expert_features", expert_features))
                                             if v is not None}}
     if any(n in baselines.FEATURE_MODELS for n in names):
         t0 = time.perf_counter()

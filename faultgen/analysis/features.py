@@ -19,6 +19,7 @@ Conventions
 from __future__ import annotations
 
 import functools
+import warnings
 
 import numpy as np
 from scipy import signal as _sig
@@ -474,4 +475,74 @@ def family_envelope_spectrum(windows, fs: float, rpm, orders, n_bins: int = FAMI
             if np.isfinite(rates[i, c]):
                 v = np.interp(u * rates[i, c], freqs, spec[0], right=bg)
                 out[i, c * nb:(c + 1) * nb] = np.log10(np.maximum(v, 1e-6 * bg) / bg)
+    return out
+
+
+#: Lines of :func:`ball_spot_features`: harmonics of 2 x BSF whose FTF comb is read, FTF sideband
+#: orders k of that comb, odd BSF multiples and cage (FTF) harmonics.
+BALL_SPOT_HARMONICS = 3
+BALL_SPOT_SIDEBANDS = 2
+BALL_SPOT_ODD = (1, 3)
+BALL_SPOT_CAGE = 3
+
+
+def ball_spot_features(windows, fs: float, rpm, orders: dict, band=None, tol: float = 0.02) -> dict:
+    """Envelope features of a rolling-element (ball) spot beyond the 2 x BSF lines.
+
+    A spot strikes the inner and the outer race once per ball spin (2 x BSF, or BSF when the two
+    strikes differ), but only while the ball is in the load zone, and the spin axis wanders: the
+    impacts come in bursts once per cage revolution.  The squared envelope spectrum then holds a
+    comb of lines at ``h * 2 BSF +- k * FTF``, odd multiples of BSF with the same comb, and the cage
+    rate FTF and its harmonics themselves (Randall & Antoni 2011, "Rolling element bearing
+    diagnostics -- a tutorial", Mech. Syst. Signal Process. 25 (2011) 485-520: the ball-fault
+    signature, BSF harmonics with FTF sidebands).
+
+    ``orders``: shaft orders ``bsf`` and ``ftf`` (scalars or [n_windows]), ``rpm`` [rev/min].  Every
+    line is measured as in :func:`characteristic_features` (peak within ``+- tol``, at least +-2 bins,
+    over the median squared-envelope level between 0.5 x shaft and (BALL_SPOT_HARMONICS + 1) x 2 BSF),
+    a sideband ``c +- d`` within ``+- min(tol (c + d), d / 2)`` (at least one bin), so its search never
+    reaches the carrier or the next line of the comb; lines above fs/2 are NaN.  Returns [n_windows] ratio arrays (~1-3 for a featureless spectrum):
+
+    * ``ball_sb<k>``: mean over h = 1..BALL_SPOT_HARMONICS of the mean of ``h 2BSF +- k FTF``;
+    * ``bsf_odd``: mean of the lines at ``m BSF``, m in BALL_SPOT_ODD;
+    * ``bsf_odd_sb``: mean over m of the mean of ``m BSF +- FTF``;
+    * ``cage_h<j>``: the line at ``j FTF``, j = 1..BALL_SPOT_CAGE.
+    """
+    w = _as_windows(windows)
+    n = w.shape[0]
+    fr = np.broadcast_to(np.asarray(rpm, dtype=float) / 60.0, (n,))
+    if np.any(~(fr > 0)):
+        raise ParameterError("rpm", rpm, "must be positive")
+    o = {}
+    for k in ("bsf", "ftf"):
+        if k not in orders:
+            raise ParameterError("orders", sorted(orders), "must give bsf and ftf (shaft orders)")
+        o[k] = np.broadcast_to(np.asarray(orders[k], dtype=float), (n,))
+        if np.any(~(o[k] > 0)):
+            raise ParameterError(f"orders.{k}", orders[k], "must be positive")
+    freqs, spec = envelope_spectrum(w, fs, band=band)
+    bsf, ftf = o["bsf"] * fr, o["ftf"] * fr
+    top = (BALL_SPOT_HARMONICS + 1) * 2.0 * bsf
+    ref = (freqs[None, :] >= 0.5 * fr[:, None]) & (freqs[None, :] <= top[:, None])
+    bg = np.nanmedian(np.where(ref, spec, np.nan), axis=1)
+    nyq = fs / 2
+
+    def line(c):
+        return np.where(c < nyq, _div(peak_near(freqs, spec, c, tol), bg), np.nan)
+
+    def pair(c, d):  # carrier and sidebands slip together: each search stays within d/2 of its line
+        t = np.minimum(tol, 0.5 * d / (c + d))
+        return np.nanmean([np.where(f < nyq, _div(peak_near(freqs, spec, f, t, min_bins=1), bg), np.nan)
+                           for f in (c - d, c + d)], axis=0)
+
+    out = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # an all-NaN mean: every line above fs/2
+        for k in range(1, BALL_SPOT_SIDEBANDS + 1):
+            out[f"ball_sb{k}"] = np.nanmean([pair(h * 2.0 * bsf, k * ftf)
+                                             for h in range(1, BALL_SPOT_HARMONICS + 1)], axis=0)
+        out["bsf_odd"] = np.nanmean([line(m * bsf) for m in BALL_SPOT_ODD], axis=0)
+        out["bsf_odd_sb"] = np.nanmean([pair(m * bsf, ftf) for m in BALL_SPOT_ODD], axis=0)
+        for j in range(1, BALL_SPOT_CAGE + 1):
+            out[f"cage_h{j}"] = line(j * ftf)
     return out

@@ -1,6 +1,6 @@
 """Does a model's score survive a change of machine?  A domain-shift check on synthetic data only.
 
-    python -m models.sim2real.shift DATA [--candidate no-time-features|band-time-features]
+    python -m models.sim2real.shift DATA [--candidate NAME (of CANDIDATES)]
         [--shifts bearing,resonance,background,speed] [--out FILE.json] [--plot FILE.png]
 
 The recipe rule (:mod:`models.sim2real.crosscheck`) scores models on test recordings drawn from
@@ -20,7 +20,10 @@ over the healthy recordings and the statically visible spalls (``visible``) and 
 ``B`` a candidate of :data:`CANDIDATES` -- ``no-time-features``: the envelope-line ratios only
 (``FeatureModel(time_features=False)``, without :data:`faultgen.analysis.features.TIME_FEATURE_NAMES`,
 which depend on the transfer path and on the background's impulsiveness); ``band-time-features``:
-the same time features of each window's kurtogram band appended (``band_time_features=True``).
+the same time features of each window's kurtogram band appended (``band_time_features=True``);
+``ball-spot-features``: the FTF comb round 2 x BSF, odd-BSF and cage lines of a ball spot appended
+(``ball_spot_features=True``); ``expert-features``: the untrained expert's per-family scores appended
+(``expert_features=True``); ``ball-spot-expert-features``: both.
 
 :func:`decide` -- the rule, fixed before the first measurement (docs/realdata.md): for one task, B
 is adopted iff, averaged over the models and the shifts, B - A on the ``visible`` recordings is at
@@ -48,7 +51,9 @@ GAIN_SHIFTED = 0.01
 LOSS_IN_DOMAIN = 0.02
 MODELS = ("logreg", "forest", "gboost")
 #: Candidate inputs (variant B): name -> ``FeatureModel`` keyword arguments; variant A is the shipped input.
-CANDIDATES = {"no-time-features": {"time_features": False}, "band-time-features": {"band_time_features": True}}
+CANDIDATES = {"no-time-features": {"time_features": False}, "band-time-features": {"band_time_features": True},
+              "ball-spot-features": {"ball_spot_features": True}, "expert-features": {"expert_features": True},
+              "ball-spot-expert-features": {"ball_spot_features": True, "expert_features": True}}
 VARIANTS = ("A", "B")
 
 
