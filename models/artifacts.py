@@ -146,22 +146,29 @@ class FeatureModel(TrainedModel):
     ``time_features=False`` leaves out its time-domain columns
     (:data:`faultgen.analysis.features.TIME_FEATURE_NAMES`): envelope-line ratios only;
     ``band_time_features=True`` appends the same time-domain features of each window's envelope band
-    (:func:`baselines.band_time_features`, ``envelope_band='kurtogram'``); ``ball_spot_features=True``
-    appends, for classes with ``ball``, the FTF comb, odd-BSF and cage lines of a ball spot
-    (:func:`baselines.ball_spot_window_features`); ``expert_features=True`` appends the untrained
-    expert's per-family scores (:func:`baselines.expert_window_features`)."""
+    (:func:`baselines.band_time_features`, ``envelope_band='kurtogram'``); ``ball_spot_features``
+    (default: on for classes with ``ball``, docs/decisions/0050; ``False``: the input before it) appends,
+    for classes with ``ball``, the FTF comb, odd-BSF and cage lines of a ball spot
+    (:func:`baselines.ball_spot_window_features`); ``expert_features`` (default: on for classes
+    with ``ball``, docs/decisions/0051; ``False``: without) appends the untrained expert's per-family
+    scores (:func:`baselines.expert_window_features`)."""
 
     kind = "sklearn"
 
     def __init__(self, name, spec, classes=DEFAULT_CLASSES, n_harmonics: int = baselines.N_HARMONICS,
                  mode: str = MULTICLASS, envelope_band: str = baselines.ENVELOPE_BAND,
                  time_features: bool = True, band_time_features: bool = False,
-                 ball_spot_features: bool = False, expert_features: bool = False):
+                 ball_spot_features: bool | None = None, expert_features: bool | None = None):
         if name not in baselines.FEATURE_MODELS:
             raise FaultgenError(f"unknown feature model {name!r}; expected one of {baselines.FEATURE_MODELS}")
         super().__init__(name, spec, classes, mode)
         self.n_harmonics = int(n_harmonics)
         self.envelope_band = baselines.check_envelope_band(envelope_band)
+        # the shipped input (docs/decisions/0050, 0051): both on wherever there is a ball class (the 4-class task)
+        if ball_spot_features is None:
+            ball_spot_features = baselines.BALL_SPOT_FAMILY in self.classes
+        if expert_features is None:
+            expert_features = baselines.BALL_SPOT_FAMILY in self.classes
         for field, v in (("time_features", time_features), ("band_time_features", band_time_features),
                          ("ball_spot_features", ball_spot_features), ("expert_features", expert_features)):
             if not isinstance(v, (bool, np.bool_)):

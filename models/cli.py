@@ -162,10 +162,11 @@ def register(sub):
                         "kurtogram band (needs --envelope-band kurtogram)")
     s.add_argument("--ball-spot-features", action=argparse.BooleanOptionalAction, default=None,
                    help="logreg/forest/gboost, classes with ball: with or without the envelope lines of a ball "
-                        "spot (FTF comb round 2 BSF, odd BSF multiples, cage lines; default: without)")
+                        "spot (FTF comb round 2 BSF, odd BSF multiples, cage lines; default: with; --no-ball-spot-features: the "
+                        "input before them)")
     s.add_argument("--expert-features", action=argparse.BooleanOptionalAction, default=None,
                    help="logreg/forest/gboost: with or without the untrained expert's per-family envelope scores "
-                        "as inputs (default: without)")
+                        "as inputs (default: with for classes with ball, without otherwise)")
     s.add_argument("--min-visibility", type=float, default=None, metavar="FRACTION",
                    help="drop faulty train/validation recordings whose static fault visibility (share of the "
                         "ball load lost in the spall) is below this; the test split stays whole")

@@ -18,6 +18,8 @@ from models.sim2real import shift
 from models.windows import WindowSpec, make_windows
 
 FS, N, RPM = 12000.0, 8192, 1800.0
+#: The feature models' input before docs/decisions/0050 and 0051.
+OLD_INPUT = {"ball_spot_features": False, "expert_features": False}
 BSF, FTF = 2.357, 0.398  # shaft orders (CWRU 6205 drive end)
 
 
@@ -70,7 +72,8 @@ def fab_windows(tmp_path_factory):
 
 def test_feature_models_with_the_new_inputs_train_predict_and_reload(fab_windows, tmp_path):
     _, W = fab_windows
-    base = FeatureModel("logreg", W["train"].spec, fab.CLASSES, envelope_band="kurtogram").fit(W["train"], W["validation"])
+    base = FeatureModel("logreg", W["train"].spec, fab.CLASSES, envelope_band="kurtogram", **OLD_INPUT).fit(
+        W["train"], W["validation"])
     m = FeatureModel("logreg", W["train"].spec, fab.CLASSES, envelope_band="kurtogram", ball_spot_features=True,
                      expert_features=True).fit(W["train"], W["validation"])
     added = m.feature_names[len(base.feature_names):]
@@ -109,7 +112,8 @@ def test_a_folder_written_before_the_options_predicts_unchanged(fab_windows, tmp
     """A model folder whose config.json has no ball_spot_features / expert_features keys loads
     without them and predicts what it predicted when saved."""
     _, W = fab_windows
-    m = FeatureModel("forest", W["train"].spec, fab.CLASSES, envelope_band="kurtogram").fit(W["train"], W["validation"])
+    m = FeatureModel("forest", W["train"].spec, fab.CLASSES, envelope_band="kurtogram", **OLD_INPUT).fit(
+        W["train"], W["validation"])
     P = m.predict_proba(W["test"])
     d = m.save(tmp_path / "forest")
     cfg = json.loads((d / "config.json").read_text())
@@ -126,7 +130,8 @@ def test_a_folder_written_before_the_options_predicts_unchanged(fab_windows, tmp
 def test_shift_candidates_are_feature_model_inputs(fab_windows):
     _, W = fab_windows
     for name in ("ball-spot-features", "expert-features", "ball-spot-expert-features"):
-        m = FeatureModel("gboost", W["train"].spec, fab.CLASSES, envelope_band="kurtogram", **shift.CANDIDATES[name])
+        m = FeatureModel("gboost", W["train"].spec, fab.CLASSES, envelope_band="kurtogram",
+                         **{**OLD_INPUT, **shift.CANDIDATES[name]})
         names = m.features(W["test"])[1]
         assert ("log10_cage_h1" in names) is ("ball-spot" in name)
         assert ("expert_ball" in names) is ("expert" in name)
@@ -142,3 +147,30 @@ def test_train_cli_with_the_new_inputs(fab_windows, tmp_path):
     cfg = json.loads((out / "logreg" / "config.json").read_text())
     assert cfg["ball_spot_features"] is True and "log10_ball_sb1" in cfg["feature_names"]
     assert cfg["expert_features"] is True and "expert_ball" in cfg["feature_names"]
+
+
+
+def test_the_shipped_input_has_the_ball_spot_lines_and_expert_scores_wherever_there_is_a_ball_class(
+        fab_windows, tmp_path):
+    """docs/decisions/0050, 0051: both on by default for classes with ball (the 4-class task); off
+    (``faultgen train --no-ball-spot-features --no-expert-features``) gives the input before them; a
+    binary model keeps the input before them."""
+    from faultgen.cli import main as faultgen_main
+
+    root, W = fab_windows
+    spec = W["train"].spec
+    on = FeatureModel("logreg", spec, fab.CLASSES, envelope_band="kurtogram")
+    off = FeatureModel("logreg", spec, fab.CLASSES, envelope_band="kurtogram", **OLD_INPUT)
+    assert on.ball_spot_features is True and on.expert_features is True
+    names_on, names_off = on.features(W["test"])[1], off.features(W["test"])[1]
+    assert names_on == names_off + [f"log10_{k}" for k in ("ball_sb1", "ball_sb2", "bsf_odd", "bsf_odd_sb",
+                                                              "cage_h1", "cage_h2", "cage_h3")] + [
+        "expert_outer", "expert_inner", "expert_ball"]
+    binary = FeatureModel("logreg", spec, ("healthy", "outer"), envelope_band="kurtogram")
+    assert binary.ball_spot_features is False and binary.expert_features is False
+    out = tmp_path / "old_input"
+    faultgen_main(["train", "--data", str(root), "--model", "logreg", "--envelope-band", "kurtogram",
+                   "--no-ball-spot-features", "--no-expert-features", "--out", str(out), "--quiet"])
+    cfg = json.loads((out / "logreg" / "config.json").read_text())
+    assert cfg["ball_spot_features"] is False and cfg["expert_features"] is False
+    assert cfg["feature_names"] == names_off

@@ -23,7 +23,8 @@ which depend on the transfer path and on the background's impulsiveness); ``band
 the same time features of each window's kurtogram band appended (``band_time_features=True``);
 ``ball-spot-features``: the FTF comb round 2 x BSF, odd-BSF and cage lines of a ball spot appended
 (``ball_spot_features=True``); ``expert-features``: the untrained expert's per-family scores appended
-(``expert_features=True``); ``ball-spot-expert-features``: both.
+(``expert_features=True``); ``ball-spot-expert-features``: both (measured against the input before
+them, docs/decisions/0050 and 0051; since then the shipped input of every model with a ``ball`` class).
 
 :func:`decide` -- the rule, fixed before the first measurement (docs/realdata.md): for one task, B
 is adopted iff, averaged over the models and the shifts, B - A on the ``visible`` recordings is at
