@@ -7,9 +7,8 @@ notches (outer at 6:00, inner, ball), best of 3, on the tree first on PYTHONPATH
     (old: a tree without the parameters; default: their defaults; kramer: lambda 0, chi 8 us;
     hertz: defect_edge = hertz)
 """
-import json, math, sys, time
-from faultgen.physics.scenario import Scenario
-from faultgen.physics.simulate import build_system, integrate
+import json, math, sys
+from _option_timing import cost
 T = float(sys.argv[1]); configs = sys.argv[2].split(",")
 W, H = 0.533e-3, 0.28e-3
 base = dict(bearing="6205-2RS", rpm=1796.0, housing_mass=2.0, housing_frequency=1500.0, radial_load=20.0,
@@ -20,16 +19,4 @@ kinds = {"healthy": dict(fault="healthy"),
          "ball": dict(fault="ball", ball_defect_width=W, ball_defect_depth=H)}
 settings = {"old": {}, "default": {"contact_damping_time": 0.0},
             "kramer": {"contact_damping": 0.0, "contact_damping_time": 8e-6}, "hertz": {"defect_edge": "hertz"}}
-out = {}
-for cfg in configs:
-    for k, kw in kinds.items():
-        sc = Scenario(**base, **kw, **settings[cfg])
-        sysa = build_system(sc)
-        integrate(sysa, sc, t_start=0.0, t_stop=0.01, fs_int=24000.0)
-        best = math.inf
-        for _ in range(3):
-            c0 = time.process_time()
-            integrate(sysa, sc, t_start=0.0, t_stop=T, fs_int=24000.0)
-            best = min(best, time.process_time() - c0)
-        out[f"{cfg}/{k}"] = round(best / T, 4)
-print(json.dumps(out))
+print(json.dumps(cost(base, kinds, {c: settings[c] for c in configs}, T)))

@@ -246,6 +246,24 @@ CHARACTERISTIC_ORDERS = ("bpfo", "bpfi", "bsf", "ftf")
 LINE_FAMILIES = {name: kind.line for name, kind in REGISTRY.items()}
 
 
+def _windows_and_orders(windows, rpm, orders, keys):
+    """``(w, n, fr, o)``: the windows [n, samples], the shaft rate fr [Hz] per window and the shaft
+    orders ``keys`` per window (``o[key]`` [n]), each checked positive (:class:`ParameterError`)."""
+    w = _as_windows(windows)
+    n = w.shape[0]
+    fr = np.broadcast_to(np.asarray(rpm, dtype=float) / 60.0, (n,))
+    if np.any(~(fr > 0)):
+        raise ParameterError("rpm", rpm, "must be positive")
+    o = {}
+    for k in keys:
+        if k not in orders:
+            raise ParameterError("orders", sorted(orders), f"must give {', '.join(keys)} (shaft orders)")
+        o[k] = np.broadcast_to(np.asarray(orders[k], dtype=float), (n,))
+        if np.any(~(o[k] > 0)):
+            raise ParameterError(f"orders.{k}", orders[k], "must be positive")
+    return w, n, fr, o
+
+
 def characteristic_features(windows, fs: float, rpm, orders: dict, n_harmonics: int = 3, band=None,
                             tol: float = 0.02) -> dict:
     """Machine-independent envelope features of every fault family (:data:`LINE_FAMILIES`).
@@ -259,18 +277,7 @@ def characteristic_features(windows, fs: float, rpm, orders: dict, n_harmonics: 
     ``<family>_h<h>``, ``<family>_mean`` and ``<family>_sb`` (mean sideband ratio over h), plus
     ``shaft_1x``: all ratios, ~1-3 for a featureless spectrum, so they compare across machines.
     """
-    w = _as_windows(windows)
-    n = w.shape[0]
-    fr = np.broadcast_to(np.asarray(rpm, dtype=float) / 60.0, (n,))
-    if np.any(~(fr > 0)):
-        raise ParameterError("rpm", rpm, "must be positive")
-    o = {}
-    for k in CHARACTERISTIC_ORDERS:
-        if k not in orders:
-            raise ParameterError("orders", sorted(orders), "must give bpfo, bpfi, bsf and ftf (shaft orders)")
-        o[k] = np.broadcast_to(np.asarray(orders[k], dtype=float), (n,))
-        if np.any(~(o[k] > 0)):
-            raise ParameterError(f"orders.{k}", orders[k], "must be positive")
+    w, n, fr, o = _windows_and_orders(windows, rpm, orders, CHARACTERISTIC_ORDERS)
     o["shaft"] = np.ones(n)
     freqs, spec = envelope_spectrum(w, fs, band=band)
     top = np.max([m * o[key] for key, m, _ in LINE_FAMILIES.values()], axis=0) * (n_harmonics + 1) * fr
@@ -513,18 +520,7 @@ def ball_spot_features(windows, fs: float, rpm, orders: dict, band=None, tol: fl
     * ``bsf_odd_sb``: mean over m of the mean of ``m BSF +- FTF``;
     * ``cage_h<j>``: the line at ``j FTF``, j = 1..BALL_SPOT_CAGE.
     """
-    w = _as_windows(windows)
-    n = w.shape[0]
-    fr = np.broadcast_to(np.asarray(rpm, dtype=float) / 60.0, (n,))
-    if np.any(~(fr > 0)):
-        raise ParameterError("rpm", rpm, "must be positive")
-    o = {}
-    for k in ("bsf", "ftf"):
-        if k not in orders:
-            raise ParameterError("orders", sorted(orders), "must give bsf and ftf (shaft orders)")
-        o[k] = np.broadcast_to(np.asarray(orders[k], dtype=float), (n,))
-        if np.any(~(o[k] > 0)):
-            raise ParameterError(f"orders.{k}", orders[k], "must be positive")
+    w, n, fr, o = _windows_and_orders(windows, rpm, orders, ("bsf", "ftf"))
     freqs, spec = envelope_spectrum(w, fs, band=band)
     bsf, ftf = o["bsf"] * fr, o["ftf"] * fr
     top = (BALL_SPOT_HARMONICS + 1) * 2.0 * bsf
