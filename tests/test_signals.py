@@ -53,9 +53,14 @@ def test_compile_kernels_compiles_the_signatures_the_filters_use():
     from faultgen.core.dynamics import on_disk
 
     signals.compile_kernels()
+    compiled = [list(k.signatures) for k in signals.KERNELS]
     x = np.random.default_rng(2).standard_normal(3000)
+    frozen = x.copy()
+    frozen.flags.writeable = False  # e.g. a column read from Parquet
     signals.resample_poly(x, 1, 2)
     signals.resample_poly(x[::2], 160, 147, pad="zero")
+    signals.resample_poly(frozen, 3, 2)
     signals.lfilter(*ss.butter(2, 0.1), x)
-    assert all(len(k.signatures) == 1 for k in signals.KERNELS)
+    signals.lfilter(*ss.butter(2, 0.1), frozen)
+    assert [list(k.signatures) for k in signals.KERNELS] == compiled  # no call compiled another
     assert on_disk(signals.KERNELS)  # saved: a worker loads them

@@ -65,7 +65,7 @@ def lfilter(b, a, x) -> np.ndarray:
     without initial conditions): coefficients normalised by a[0], the shorter one zero-padded."""
     b = np.asarray(b, dtype=np.float64)
     a = np.asarray(a, dtype=np.float64)
-    x = np.ascontiguousarray(x, dtype=np.float64)
+    x = np.require(x, np.float64, ["C", "W"])  # one kernel signature: a read-only input is copied
     if x.ndim != 1 or a.ndim != 1 or b.ndim != 1 or a.size == 0 or b.size == 0 or a[0] == 0:
         raise ValueError("lfilter needs 1-D b, a (a[0] != 0) and a 1-D signal")
     n = max(a.size, b.size)
@@ -164,7 +164,7 @@ def resample_poly(x, up: int, down: int, pad: str = "line") -> np.ndarray:
         raise ValueError("resample_poly needs at least one sample")
     n_out = -(-n_in * up // down)
     h_phases, first = _resample_filter(up, down)
-    rows = np.ascontiguousarray(x.reshape(-1, n_in))
+    rows = np.require(x.reshape(-1, n_in), requirements=["C", "W"])  # one kernel signature (read-only copied)
     out = np.empty((rows.shape[0], n_out))
     for i in range(rows.shape[0]):
         out[i] = _polyphase(rows[i], h_phases, up, down, first, n_out, pad == "line")

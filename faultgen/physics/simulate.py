@@ -193,13 +193,19 @@ def pit_semi_axis(b: Bearing, race: str) -> float:
     return b.contact_ellipse(race, 1.0)[0]
 
 
+def _with_race_constant(rec, b: Bearing, field: str, of_race):
+    """``rec`` with ``field`` = ``of_race(b, race)`` of the race its defect meets (a ball spot meets
+    the outer race in ``field`` and the inner race in ``field + '_inner'``)."""
+    kind = int(rec["kind"])
+    rec[field] = of_race(b, "inner" if kind == core.DEFECT_INNER else "outer")
+    if kind == core.DEFECT_BALL:
+        rec[field + "_inner"] = of_race(b, "inner")
+    return rec
+
+
 def with_pit(rec, b: Bearing):
     """``rec`` with the contact-ellipse constants of a circular pit (``defect_shape = 'pit'``)."""
-    kind = int(rec["kind"])
-    rec["pit_a1"] = pit_semi_axis(b, "inner" if kind == core.DEFECT_INNER else "outer")
-    if kind == core.DEFECT_BALL:
-        rec["pit_a1_inner"] = pit_semi_axis(b, "inner")
-    return rec
+    return _with_race_constant(rec, b, "pit_a1", pit_semi_axis)
 
 
 def edge_half_length(b: Bearing, race: str) -> float:
@@ -210,11 +216,7 @@ def edge_half_length(b: Bearing, race: str) -> float:
 
 def with_edge(rec, b: Bearing):
     """``rec`` with the contact half-lengths of a progressive edge crossing (``defect_edge = 'hertz'``)."""
-    kind = int(rec["kind"])
-    rec["edge_b"] = edge_half_length(b, "inner" if kind == core.DEFECT_INNER else "outer")
-    if kind == core.DEFECT_BALL:
-        rec["edge_b_inner"] = edge_half_length(b, "inner")
-    return rec
+    return _with_race_constant(rec, b, "edge_b", edge_half_length)
 
 
 def scenario_defects(sc: Scenario, b: Bearing, omega_shaft):
