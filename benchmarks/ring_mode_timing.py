@@ -1,0 +1,21 @@
+"""Cost of the outer ring's ovalization pair (``outer_ring_mode``): CPU seconds per simulated second
+of ``integrate`` for the counterpart report's chain (6205, 1796 rpm, housing 2 kg at 1.5 kHz, 20 N
+radial, 125 N axial preload, housing_coupling 0.2, fs_int 24 kHz): healthy and 0.021 in notches
+(outer at 6:00 and at 3:00, inner, ball), best of 3, on the tree first on PYTHONPATH; one JSON line.
+
+    PYTHONPATH=TREE .venv/bin/python benchmarks/ring_mode_timing.py SIM_SECONDS old,default,free_ring
+    (old: a tree without the parameter; default: outer_ring_mode = rigid; free_ring: the n = 2 pair)
+"""
+import json, math, sys
+from _option_timing import cost
+T = float(sys.argv[1]); configs = sys.argv[2].split(",")
+W, H = 0.533e-3, 0.28e-3
+base = dict(bearing="6205-2RS", rpm=1796.0, housing_mass=2.0, housing_frequency=1500.0, radial_load=20.0,
+            axial_preload=125.0, housing_coupling=0.2, settle_time=0.0, duration=T)
+kinds = {"healthy": dict(fault="healthy"),
+         "outer": dict(fault="outer", defect_width=W, defect_depth=H, defect_angle=1.5 * math.pi),
+         "outer@3": dict(fault="outer", defect_width=W, defect_depth=H, defect_angle=0.0),
+         "inner": dict(fault="inner", inner_defect_width=W, inner_defect_depth=H),
+         "ball": dict(fault="ball", ball_defect_width=W, ball_defect_depth=H)}
+settings = {"old": {}, "default": {"outer_ring_mode": "rigid"}, "free_ring": {"outer_ring_mode": "free_ring"}}
+print(json.dumps(cost(base, kinds, {c: settings[c] for c in configs}, T)))
