@@ -43,6 +43,12 @@ def test_ovalization_mode_from_the_ring_energies(name):
 def test_ring_mode_needs_a_section():
     with pytest.raises(ParameterError, match="outer_ring_mode"):
         ovalization_mode(get_bearing("mfpt"))
+    # the catalog type's section for a bearing whose clearance was changed
+    sc = Scenario(bearing="6205-2RS", clearance=4e-6, housing_mass=2.0, outer_ring_mode="free_ring")
+    assert sc.test_bearing().name == "custom"
+    s1 = build_system(sc)
+    rc = int(s1.bearings[1]["rc"])
+    assert s1.M[rc, rc] == pytest.approx(ovalization_mode(get_bearing("6205-2RS"))[1], rel=1e-12)
 
 
 def test_rigid_ring_is_the_default():

@@ -375,20 +375,26 @@ def get_bearing(name: str) -> Bearing:
         raise ParameterError("bearing", name, f"must be one of {sorted(CATALOG)}") from None
 
 
-def ovalization_mode(b: Bearing, n: int = 2):
+def ovalization_mode(b: Bearing, n: int = 2, catalog: str | None = None):
     """``(f_n [Hz], m_n [kg], k_n [N/m])`` of the outer ring's in-plane flexural pair n, taken as a
     free thin ring (inextensional: w = q cos n theta, v = -(q/n) sin n theta) of rectangular section
     B x h, h = D/2 - R_o the thickness under the groove bottom R_o, mean radius R = (D/2 + R_o)/2:
     omega_n = n (n^2 - 1) / sqrt(n^2 + 1) sqrt(E I / (rho A R^4)) (Hoppe 1871; Blevins 1979, table
     9-1), modal mass m_n = pi rho A R (1 + 1/n^2) (kinetic energy of w and v; coordinate q = the
-    radial amplitude), k_n = m_n omega_n^2.  D, B from :data:`OUTER_RING_SECTION`."""
-    if b.name not in OUTER_RING_SECTION:
+    radial amplitude), k_n = m_n omega_n^2.  D, B from :data:`OUTER_RING_SECTION` of ``catalog``
+    (default ``b.name``: the catalog type of a bearing whose clearance, say, was changed)."""
+    name = catalog or b.name
+    if name not in OUTER_RING_SECTION:
         raise ParameterError("outer_ring_mode", "free_ring",
-                             f"needs the outer ring's section of bearing {b.name!r}; known: "
+                             f"needs the outer ring's section of bearing {name!r}; known: "
                              f"{', '.join(sorted(OUTER_RING_SECTION))}")
-    d_out, width = OUTER_RING_SECTION[b.name]
+    d_out, width = OUTER_RING_SECTION[name]
     r_o = b.outer_race_diameter / 2
     h = d_out / 2 - r_o
+    if h <= 0:
+        raise ParameterError("outer_ring_mode", "free_ring",
+                             f"the groove bottom ({2 * r_o * 1e3:.3f} mm) must lie inside the outer diameter "
+                             f"{d_out * 1e3:.1f} mm of {name}")
     radius = (d_out / 2 + r_o) / 2
     area, inertia = width * h, width * h ** 3 / 12
     omega = n * (n * n - 1) / math.sqrt(n * n + 1) * math.sqrt(

@@ -274,7 +274,7 @@ def build_system(sc: Scenario) -> SystemArrays:
         grav = np.concatenate([red.gravity_load, [0.0, sc.housing_mass]])
     n_ring = -1
     if sc.outer_ring_mode == "free_ring":  # the outer ring's n = 2 ovalization pair (q_c, q_s) after the others
-        _, m_r, k_r = ovalization_mode(sc.test_bearing(), 2)
+        _, m_r, k_r = ovalization_mode(sc.test_bearing(), 2, catalog=sc.bearing)
         n_ring = n
         n = n + 2
         M, K, G_ = (np.pad(X, ((0, 2), (0, 2))) for X in (M, K, G_))
