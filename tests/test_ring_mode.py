@@ -48,7 +48,8 @@ def test_ring_mode_needs_a_section():
     assert sc.test_bearing().name == "custom"
     s1 = build_system(sc)
     rc = int(s1.bearings[1]["rc"])
-    assert s1.M[rc, rc] == pytest.approx(ovalization_mode(get_bearing("6205-2RS"))[1], rel=1e-12)
+    assert s1.M[rc, rc] == pytest.approx(ovalization_mode(sc.test_bearing(), catalog="6205-2RS")[1], rel=1e-12)
+    assert s1.M[rc, rc] == pytest.approx(ovalization_mode(get_bearing("6205-2RS"))[1], rel=1e-3)
 
 
 def test_rigid_ring_is_the_default():
