@@ -5,6 +5,15 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 
+# One OpenMP/BLAS thread per pytest-xdist worker (scikit-learn's gradient boosting, BLAS, torch's
+# default pool): with a worker per core, a pool per worker oversubscribes the cores, and OpenMP's
+# spinning threads then cost many times the work itself (docs/decisions/0047).  Set here, before
+# any test module imports numpy.
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(_var, "1")
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
 
 def realdata_dir() -> Path:
     """The real-data folder: $REALDATA (relative paths from the repository root) or ../shared/realdata."""
@@ -54,6 +63,66 @@ def killed_generate(recipe, out, monkeypatch, at_recording):
     with pytest.raises(KeyboardInterrupt):
         g.generate(recipe, out, jobs=1, progress=False, make_card=False)
     monkeypatch.setattr(g, "simulate_recording", real)
+
+
+#: Set by the xdist controller for its workers: the file that says the numba warm-up has finished.
+WARM_UP_DONE = "FAULTGEN_TEST_WARM_UP_DONE"
+_WARM_UP = """import sys
+try:
+    from faultgen.physics.simulate import warm_up
+    warm_up(log=lambda msg: None)
+finally:
+    open(sys.argv[1], "w").close()
+"""
+
+
+def pytest_configure(config):
+    """With pytest-xdist workers and numba's cache not holding the core (a fresh clone): compile it
+    once (:func:`faultgen.physics.simulate.warm_up`) in a process started here, while the workers
+    start and collect; each worker waits for it before its first test (:func:`_numba_warm_up`),
+    instead of every worker compiling the same kernels at the same time."""
+    if hasattr(config, "workerinput") or not getattr(config.option, "numprocesses", None) \
+            or config.option.collectonly or os.environ.get(WARM_UP_DONE):
+        return
+    try:
+        from faultgen.core.dynamics import cache_ready
+        from faultgen.core.signals import KERNELS
+
+        if cache_ready(also=KERNELS):
+            return
+    except Exception:  # noqa: BLE001 - the core cannot even be imported: the tests say why
+        return
+    import subprocess
+    import sys
+    import tempfile
+
+    d = tempfile.mkdtemp(prefix="faultgen-warm-up-")
+    done = os.path.join(d, "done")
+    config._faultgen_warm_up = (subprocess.Popen([sys.executable, "-c", _WARM_UP, done], cwd=REPO), d)
+    os.environ[WARM_UP_DONE] = done  # the workers, started after this hook, inherit it
+
+
+def pytest_unconfigure(config):
+    proc, d = getattr(config, "_faultgen_warm_up", (None, None))
+    if proc is not None:
+        if proc.poll() is None:  # interrupted early: the warm-up is not needed any more
+            proc.terminate()
+        proc.wait()
+        import shutil
+
+        shutil.rmtree(d, ignore_errors=True)
+        os.environ.pop(WARM_UP_DONE, None)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _numba_warm_up():
+    """In an xdist worker: wait (at most 10 min) for the controller's numba warm-up (pytest_configure)."""
+    import time
+
+    done = os.environ.get(WARM_UP_DONE) if os.environ.get("PYTEST_XDIST_WORKER") else None
+    deadline = time.monotonic() + 600
+    while done and not os.path.exists(done) and time.monotonic() < deadline:
+        time.sleep(0.1)
 
 
 @pytest.fixture
