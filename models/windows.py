@@ -22,15 +22,17 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from fractions import Fraction
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
-from scipy import signal as _sig
 
 from faultgen.analysis.features import CHARACTERISTIC_ORDERS
 from faultgen.errors import FaultgenError, ParameterError
 
 from .classes import DEFAULT_CLASSES, class_index, check_classes
+
+if TYPE_CHECKING:  # pandas and scipy.signal are imported where used: `faultgen --help` needs neither
+    import pandas as pd
 
 #: Characteristic frequencies carried per window, as orders of the shaft frequency.
 ORDER_NAMES = CHARACTERISTIC_ORDERS
@@ -104,6 +106,8 @@ class Windows:
         return self.spec.fs
 
     def subset(self, mask) -> "Windows":
+        import pandas as pd
+
         mask = np.asarray(mask)
         keep_ids = pd.unique(self.recording_id[mask])
         rec = self.recordings[self.recordings["recording_id"].isin(keep_ids)].reset_index(drop=True)
@@ -138,7 +142,9 @@ def resample(x, fs_in: float, fs_out: float) -> np.ndarray:
     up, down = rate_ratio(fs_in, fs_out)
     if up == down:
         return x
-    return _sig.resample_poly(x.astype(np.float64), up, down, padtype="line").astype(np.float32)
+    from scipy.signal import resample_poly
+
+    return resample_poly(x.astype(np.float64), up, down, padtype="line").astype(np.float32)
 
 
 def bpfo_order_of(row) -> float:

@@ -29,7 +29,6 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from scipy.ndimage import median_filter
 
 from faultgen.errors import ParameterError
 
@@ -79,6 +78,8 @@ def shaft_speed(x, fs: float, rpm: float, max_error: float = MAX_ERROR, n_harmon
     top = amp.max()
     if not top > 0:
         return SpeedEstimate(rpm, 1.0, 0.0, False)
+    from scipy.ndimage import median_filter
+
     log_amp = np.log(amp + 1e-12 * top)
     prominence = log_amp - median_filter(log_amp, size=max(3, int(2.0 * fr / df) | 1), mode="nearest")
     step = 0.25 * df / (n_harmonics * fr)

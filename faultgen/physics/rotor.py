@@ -16,7 +16,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg as sla
 
 from faultgen.errors import ParameterError, check_range
 
@@ -221,6 +220,8 @@ def natural_frequencies(M, K, G=None, omega=0.0, n_modes=6):
     """
     n = M.shape[0]
     if G is None or omega == 0.0:
+        import scipy.linalg as sla
+
         w2 = sla.eigh(K, M, eigvals_only=True)
         f = np.sqrt(np.clip(w2, 0, None)) / (2 * math.pi)
         return f[:n_modes], np.zeros(min(n_modes, n), dtype=int)

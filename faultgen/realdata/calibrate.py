@@ -60,7 +60,6 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
-import scipy.signal as ssig
 
 from faultgen.errors import FaultgenError, ParameterError, check_span
 from faultgen.io.parquet import atomic_write
@@ -128,7 +127,9 @@ def welch_psd(x: np.ndarray, fs: float, fr: float | None = None):
     nper = int(2 ** math.ceil(math.log2(fs / res)))
     nper = min(nper, 2 * x.size // (MIN_SEGMENTS + 1))
     nper = int(2 ** math.floor(math.log2(max(nper, 64))))
-    f, p = ssig.welch(x - x.mean(), fs=fs, nperseg=nper, window="hann")
+    from scipy.signal import welch
+
+    f, p = welch(x - x.mean(), fs=fs, nperseg=nper, window="hann")
     return f, p
 
 
@@ -179,6 +180,7 @@ def _half_power_zeta(f, flat, k):
 def fit_spectrum(f, ps, fs, fr):
     """Least-squares fit of the spectral shape (see module doc).  Returns (theta, band, diagnostics)."""
     from scipy.optimize import least_squares
+    from scipy.signal import find_peaks
 
     band = (f >= max(FIT_LOW_ORDERS * fr, 4 * (f[1] - f[0]))) & (f <= FIT_HIGH_NYQUIST * fs / 2) & (ps > 0)
     if band.sum() < 20:
@@ -197,7 +199,7 @@ def fit_spectrum(f, ps, fs, fr):
         m = np.bincount(which, weights=_model(th, fb), minlength=edges.size)[keep]
         return np.log10(m) - lp
     flat = pbs * fb  # whitened for a pink-ish input
-    peaks, prop = ssig.find_peaks(np.log10(flat), prominence=0.1)
+    peaks, prop = find_peaks(np.log10(flat), prominence=0.1)
     if peaks.size == 0:
         peaks = np.array([int(np.argmax(flat))])
     order = peaks[np.argsort(-flat[peaks])][:3]
@@ -231,7 +233,7 @@ def fit_spectrum(f, ps, fs, fr):
     best_tv = tv(theta)
     ratio = pbs / _model(theta, fb)
     # secondary resonances, for the report: peaks of the data above the fitted model
-    sec, _ = ssig.find_peaks(np.log10(ratio), prominence=0.3)
+    sec, _ = find_peaks(np.log10(ratio), prominence=0.3)
     sec = sec[np.argsort(-ratio[sec])][:3]
     diag = {"fit_rms_log10": float(np.sqrt(np.mean(best.fun ** 2))), "fit_octave_tv": best_tv,
             "fit_band_hz": [float(fb[0]), float(fb[-1])],
