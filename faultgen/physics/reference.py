@@ -17,6 +17,7 @@ its position at phi = 0 (``angle0``), kind, profile, ball index, W and H.
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -24,6 +25,13 @@ from scipy.integrate import solve_ivp
 
 from faultgen import core
 from faultgen.errors import SimulationError
+
+
+@functools.lru_cache(maxsize=None)
+def _gauss_legendre(n: int):
+    """Gauss-Legendre nodes and weights of order ``n`` on [-1, 1] (numpy's, computed once: a
+    right-hand side evaluation calls it per ball)."""
+    return np.polynomial.legendre.leggauss(n)
 
 
 class NumpyModel:
@@ -150,7 +158,7 @@ class NumpyModel:
         q = kb * np.maximum(delta, 0.0) ** 1.5
         a = a1 * np.cbrt(q)
         lim = np.minimum(c, a)
-        nodes, weights = np.polynomial.legendre.leggauss(3)
+        nodes, weights = _gauss_legendre(3)
         with np.errstate(divide="ignore", invalid="ignore"):
             # integral over |y| < lim of (pi b / 2)(1 - y^2/a^2), over (2/3) pi a b: b cancels
             band = sum(wt * (1 - (lim * x / a) ** 2) for x, wt in zip(nodes, weights)) * lim
@@ -165,7 +173,7 @@ class NumpyModel:
         [m] from the groove centre: Gauss-Legendre over the overlap, over the total 4 b / 3."""
         lo = np.maximum(-w / 2, x - b)
         hi = np.minimum(w / 2, x + b)
-        nodes, weights = np.polynomial.legendre.leggauss(4)
+        nodes, weights = _gauss_legendre(4)
         span = np.maximum(hi - lo, 0.0)
         tot = np.zeros_like(np.asarray(x, float))
         for xi, wt in zip(nodes, weights):
@@ -216,8 +224,14 @@ class NumpyModel:
 
     def phase(self, t):
         """Rotation time phi(t) and speed factor (shaft-speed fluctuation, or a speed table)."""
-        if self.speed_table is not None:
-            return float(self._phi(t)), float(np.interp(t, *self.speed_table))
+        if self.speed_table is not None:  # the integrated phase, kept for the last few t (a right-hand
+            memo = self.__dict__.setdefault("_phase_memo", {})  # side asks for the same t several times)
+            hit = memo.get(t)
+            if hit is None:
+                if len(memo) >= 4:
+                    memo.clear()
+                hit = memo[t] = (float(self._phi(t)), float(np.interp(t, *self.speed_table)))
+            return hit
         a, w, psi = self.fm
         if a == 0:
             return t, 1.0
