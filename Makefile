@@ -47,16 +47,15 @@ $(STAMP): pyproject.toml requirements.lock
 
 # tiers (markers in pyproject.toml, set in tests/conftest.py): test = every module without the slow
 # tests (a few minutes on 2 cores); test-all = the whole suite, scikit-learn's estimator checks included.
-# Both run on 2 pytest-xdist workers, a test file's tests in one worker (--dist loadfile: a module's
-# fixtures, a trained run or a generated dataset, are built once), one OpenMP/BLAS thread per worker
-# and the numba core compiled once before the tests when its cache is empty (tests/conftest.py;
-# docs/decisions/0047); TEST_WORKERS=0 runs in one process.
+# Both run on 2 pytest-xdist workers, one OpenMP/BLAS thread per worker and the numba core compiled
+# once before the tests when its cache is empty (tests/conftest.py; docs/decisions/0047);
+# TEST_WORKERS=0 runs in one process.
 TEST_WORKERS ?= 2
 test: $(STAMP)
-	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile -m "not slow" tests
+	$(PY) -m pytest -q -n $(TEST_WORKERS) -m "not slow" tests
 
 test-all: $(STAMP)
-	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile tests
+	$(PY) -m pytest -q -n $(TEST_WORKERS) tests
 
 # prints the goal ratios: core vs solve_ivp RK45, this tree vs the baseline commit (core and
 # end-to-end sim2real generation; one job against f28fa24 on its own recipe: issue 32), 1 vs 2
