@@ -72,7 +72,6 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_ramp.py
 	$(PY) benchmarks/pit_timing.py 0.2 groove,pit
 	$(PY) benchmarks/contact_damping_timing.py 0.2 default,kramer,hertz
-	$(PY) benchmarks/ring_mode_timing.py 0.2 default,free_ring
 
 figures: $(STAMP)
 	$(PY) -m faultgen.physics.figures --out figures

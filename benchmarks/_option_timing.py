@@ -1,5 +1,5 @@
 """CPU seconds per simulated second of ``integrate`` (best of 3, after a 10 ms warm-up), for the
-option-cost scripts (``pit_timing.py``, ``contact_damping_timing.py``, ``ring_mode_timing.py``): run on the faultgen tree
+option-cost scripts (``pit_timing.py``, ``contact_damping_timing.py``): run on the faultgen tree
 first on PYTHONPATH, so the same script times a baseline tree without the option."""
 import math
 import time

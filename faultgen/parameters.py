@@ -357,12 +357,6 @@ PARAMETERS: dict[str, Parameter] = {p.name: p for p in [
       "how a ball's contact crosses the edges of a rectangular groove: sharp (its load lost and regained "
       "at once) or hertz (progressively, as the Hertz contact patch passes; not with a pit or the "
       "geometric profile)", choices=("sharp", "hertz")),
-    # -- flexure of the test bearing's outer ring (faultgen.physics.bearing.ovalization_mode) --------
-    # The ring's n = 2 in-plane flexural pair, driven by the ball loads, read at the 12:00 sensor.
-    P("outer_ring_mode", "bearing", "choice", "rigid",
-      "the test bearing's outer ring: rigid, or free_ring (its n = 2 ovalization pair, free-ring "
-      "frequency and modal mass from the catalogue section, driven by the ball loads and read by the "
-      "accelerometer at 12:00)", choices=("rigid", "free_ring")),
 ]}
 
 #: The keys of a recipe's ``[dataset]`` table (sizes, rates, classes, splits, seed): the recording

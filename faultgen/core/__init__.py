@@ -8,6 +8,6 @@ from faultgen.core.dynamics import (  # noqa: F401
     BEARING_DTYPE, DEFECT_BALL, DEFECT_DTYPE, DEFECT_INNER, DEFECT_NONE, DEFECT_OUTER,
     DIV_LIMIT, EMIT_DENSE, EMIT_DENSE_DERIVATIVE, EMIT_HERMITE_RHS, PROFILE_GEOMETRIC, PROFILE_RECTANGULAR,
     STATUS_MESSAGES, OutputGrid, System, Tolerances,
-    bearing_force, integrate_dopri, integrate_rk4, make_output_grid, make_system, make_tolerances, rhs, ring_force,
+    bearing_force, integrate_dopri, integrate_rk4, make_output_grid, make_system, make_tolerances, rhs,
     rotation_time, static_jacobian, static_residual, unit_hash,
 )

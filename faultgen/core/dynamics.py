@@ -55,8 +55,7 @@ the groove-bottom raceway radii R_i, R_o [m], ``cage_mod`` eps [rad] and ``cage_
 [rad] of a cage fault (below; eps = 0: none), ``chi`` the stiffness-proportional contact damping
 time chi [s] (Kramer's rule, below; 0: none); ``ix``, ``iy``,
 ``hx``, ``hy``: DOF indices of the inner ring (shaft station) and of the housing (-1 = rigid
-ground); ``rc``, ``rs``: DOF indices of the outer ring's n = 2 ovalization pair (q_c, q_s) [m]
-(-1 = a rigid ring; below); ``nballs`` Z; ``defect_start``/``defect_stop`` the slice of the defect table.
+ground); ``nballs`` Z; ``defect_start``/``defect_stop`` the slice of the defect table.
 
 Defect record (:data:`DEFECT_DTYPE`): ``kind`` (DEFECT_NONE rows are ignored), ``profile``
 (PROFILE_RECTANGULAR = eqs. 9–10, PROFILE_GEOMETRIC = ball over the edges), ``angle0`` the
@@ -135,15 +134,8 @@ surface and has a bottom concentric with it at depth H):
   in series through k_b): a defect at either contact reduces delta_j by its drop.  The time
   derivative of the drop is not added to d(delta_j)/dt (film damping term), as for the outer race.
 
-Outer-ring ovalization (``rc`` >= 0): the ring's radial displacement w(theta) = q_c cos 2 theta +
-q_s sin 2 theta (outward; its n = 1 translation is the housing's) is taken off every ball's
-deflection, delta_j -= w(theta_j), and off its rate, w' = q_c' cos 2 theta_j + q_s' sin 2 theta_j +
-2 theta_j' (q_s cos 2 theta_j - q_c sin 2 theta_j); the ball loads drive the pair with the
-generalized forces F_c = sum_j Q_j cos 2 theta_j, F_s = sum_j Q_j sin 2 theta_j (virtual work of
-the outward loads on the ring).
-
 Deflection of ball j (eq. 10), with r the inner ring displacement relative to the housing:
-    delta_j = r_x cos(theta_j) + r_y sin(theta_j) - C_r - beta_j C_d  (- w(theta_j))
+    delta_j = r_x cos(theta_j) + r_y sin(theta_j) - C_r - beta_j C_d
 Force (eqs. 6–8 with lubricant damping):
     Q_j = max(0, k_b delta_j^1.5 (1 + lambda d(delta_j)/dt) + chi (dQ/ddelta) d(delta_j)/dt) for delta_j > 0,
     else 0, dQ/ddelta = 1.5 k_b delta_j^0.5: a contact damping coefficient chi times the contact's
@@ -168,8 +160,7 @@ BEARING_DTYPE = np.dtype([
     ("kb", np.float64), ("cr", np.float64), ("omega_c", np.float64), ("theta0", np.float64),
     ("lam", np.float64), ("ball_radius", np.float64), ("r_inner", np.float64), ("r_outer", np.float64),
     ("cage_mod", np.float64), ("cage_mod_phase", np.float64), ("chi", np.float64),
-    ("ix", np.int64), ("iy", np.int64), ("hx", np.int64), ("hy", np.int64), ("rc", np.int64), ("rs", np.int64),
-    ("nballs", np.int64),
+    ("ix", np.int64), ("iy", np.int64), ("hx", np.int64), ("hy", np.int64), ("nballs", np.int64),
     ("defect_start", np.int64), ("defect_stop", np.int64),
 ], align=True)
 
@@ -336,11 +327,9 @@ def make_system(ABT, MinvT, bearings, boff, *, a_static=None, a_cos=None, a_sin=
     defects = np.zeros(0, dtype=DEFECT_DTYPE) if defects is None else _records(where, "defects", defects, DEFECT_DTYPE)
     if np.any(bearings["nballs"] > boff.shape[1]):
         raise ValueError(f"{where}: boff has fewer columns than a bearing has balls")
-    for f, lo in (("ix", 0), ("iy", 0), ("hx", -1), ("hy", -1), ("rc", -1), ("rs", -1)):
+    for f, lo in (("ix", 0), ("iy", 0), ("hx", -1), ("hy", -1)):
         if np.any(bearings[f] < lo) or np.any(bearings[f] >= n):
             raise ValueError(f"{where}: bearings[{f!r}] must lie in [{lo}, {n})")
-    if np.any((bearings["rc"] >= 0) != (bearings["rs"] >= 0)):
-        raise ValueError(f"{where}: bearings['rc'] and bearings['rs'] must be set together")
     if np.any(bearings["defect_start"] < 0) or np.any(bearings["defect_stop"] > defects.shape[0]) \
             or np.any(bearings["defect_stop"] < bearings["defect_start"]):
         raise ValueError(f"{where}: bearing defect slices must lie within the defect table")
@@ -474,16 +463,7 @@ def bearing_force(b, t, t_flag, sf, y, sy):
     the adaptive integrator holds it at the step midpoint so that a step never sees the switch
     change (steps are clipped at defect entry/exit times).
     """
-    fx, fy, _, _ = _bearing_force_cage(b, t, t_flag, sf, y, sy, _cage(sy.bearings[b], t, t_flag))
-    return fx, fy
-
-
-@njit(cache=True, inline='always')
-def ring_force(b, t, t_flag, sf, y, sy):
-    """Generalized forces (F_c, F_s) [N] of the ball loads of bearing ``b`` on its outer ring's
-    ovalization pair (``rc`` >= 0; zeros for a rigid ring); arguments as :func:`bearing_force`."""
-    _, _, fc, fs = _bearing_force_cage(b, t, t_flag, sf, y, sy, _cage(sy.bearings[b], t, t_flag))
-    return fc, fs
+    return _bearing_force_cage(b, t, t_flag, sf, y, sy, _cage(sy.bearings[b], t, t_flag))
 
 
 @njit(cache=True, inline='always')
@@ -514,8 +494,7 @@ def _same_cage(a, b):
 
 @njit(cache=True, inline='always')
 def _bearing_force_cage(b, t, t_flag, sf, y, sy, cage):
-    """(F_x, F_y) of :func:`bearing_force` and (F_c, F_s) of :func:`ring_force`, with the cage state
-    ``cage`` of :func:`_cage` given."""
+    """:func:`bearing_force` with the cage state ``cage`` of :func:`_cage` given."""
     theta_c, theta_flag, wcv, cc, sc = cage
     n, boff, bco, bso, defects = sy.n, sy.boff, sy.bco, sy.bso, sy.defects
     br = sy.bearings[b]
@@ -539,17 +518,8 @@ def _bearing_force_cage(b, t, t_flag, sf, y, sy, cage):
     chi15 = 1.5 * br.chi
     d_start = br.defect_start
     d_stop = br.defect_stop
-    rc = br.rc
-    ring = rc >= 0
-    qc = qs = vc = vs = 0.0
-    if ring:  # the outer ring's ovalization pair
-        rs = br.rs
-        qc, qs, vc, vs = y[rc], y[rs], y[n + rc], y[n + rs]
     fx = 0.0
     fy = 0.0
-    fc = 0.0
-    fs = 0.0
-    c2 = s2 = 0.0
     for j in range(br.nballs):
         off = boff[b, j]
         co = bco[b, j]
@@ -557,10 +527,6 @@ def _bearing_force_cage(b, t, t_flag, sf, y, sy, cage):
         cj = cc * co - sc * so
         sj = sc * co + cc * so
         d = rx * cj + ry * sj - cr
-        if ring:  # the ring's radial displacement at the ball, w = q_c cos 2 theta + q_s sin 2 theta
-            c2 = cj * cj - sj * sj
-            s2 = 2.0 * cj * sj
-            d -= qc * c2 + qs * s2
         if d <= 0.0:
             continue  # no contact: a defect only deepens the gap (every drop is >= 0)
         for di in range(d_start, d_stop):
@@ -644,8 +610,6 @@ def _bearing_force_cage(b, t, t_flag, sf, y, sy, cage):
                             d -= drop
         if d > 0.0:
             dd = rvx * cj + rvy * sj + wcv * sf * (-rx * sj + ry * cj)
-            if ring:  # minus dw/dt at the moving ball
-                dd -= vc * c2 + vs * s2 + 2.0 * wcv * sf * (qs * c2 - qc * s2)
             if chi15 == 0.0:
                 q = kb * d * math.sqrt(d) * (1.0 + lam * dd)
             else:  # + chi dQ/ddelta ddelta/dt, dQ/ddelta = 1.5 k_b d^0.5 (Kramer's rule)
@@ -654,10 +618,7 @@ def _bearing_force_cage(b, t, t_flag, sf, y, sy, cage):
             if q > 0.0:
                 fx -= q * cj
                 fy -= q * sj
-                if ring:
-                    fc += q * c2
-                    fs += q * s2
-    return fx, fy, fc, fs
+    return fx, fy
 
 
 @njit(cache=True, inline='always')
@@ -753,18 +714,13 @@ def _rhs(t, t_flag, y, dy, work, sy):
         br = bearings[b]
         if b == 0 or not _same_cage(bearings[b - 1], br):  # bearings on one cage motion: its trigonometry once
             cage = _cage(br, ph, ph_flag)
-        fx, fy, fc, fs = _bearing_force_cage(b, ph, ph_flag, sf, y, sy, cage)
+        fx, fy = _bearing_force_cage(b, ph, ph_flag, sf, y, sy, cage)
         ix = br.ix
         iy = br.iy
         hx = br.hx
         hy = br.hy
         for i in range(w):
             work[i] += MinvT[ix, i] * fx + MinvT[iy, i] * fy
-        if br.rc >= 0:  # the ball loads on the outer ring's ovalization pair
-            rc = br.rc
-            rs = br.rs
-            for i in range(w):
-                work[i] += MinvT[rc, i] * fc + MinvT[rs, i] * fs
         if hx >= 0:
             for i in range(w):
                 work[i] -= MinvT[hx, i] * fx
@@ -791,7 +747,7 @@ def rhs_unpadded(t, t_flag, y, dy, sy):
         for i in range(n):
             dy[n + i] += ABT[k, i] * yk
     for b in range(bearings.shape[0]):
-        fx, fy, fc, fs = _bearing_force_cage(b, ph, ph_flag, sf, y, sy, _cage(bearings[b], ph, ph_flag))
+        fx, fy = bearing_force(b, ph, ph_flag, sf, y, sy)
         br = bearings[b]
         ix = br.ix
         iy = br.iy
@@ -799,9 +755,6 @@ def rhs_unpadded(t, t_flag, y, dy, sy):
         hy = br.hy
         for i in range(n):
             dy[n + i] += MinvT[ix, i] * fx + MinvT[iy, i] * fy
-        if br.rc >= 0:
-            for i in range(n):
-                dy[n + i] += MinvT[br.rc, i] * fc + MinvT[br.rs, i] * fs
         if hx >= 0:
             for i in range(n):
                 dy[n + i] -= MinvT[hx, i] * fx
@@ -944,7 +897,7 @@ def _acc_rows(t, t_flag, y, out_dofs, acc, k, sy, need):
         if held < 0 or not _same_cage(bearings[held], br):
             cage = _cage(br, ph, ph_flag)
             held = b
-        fx, fy, fc, fs = _bearing_force_cage(b, ph, ph_flag, sf, y, sy, cage)
+        fx, fy = _bearing_force_cage(b, ph, ph_flag, sf, y, sy, cage)
         ix = br.ix
         iy = br.iy
         hx = br.hx
@@ -952,10 +905,6 @@ def _acc_rows(t, t_flag, y, out_dofs, acc, k, sy, need):
         for c in range(nch):
             i = out_dofs[c]
             acc[c, k] += MinvT[ix, i] * fx + MinvT[iy, i] * fy
-        if br.rc >= 0:
-            for c in range(nch):
-                i = out_dofs[c]
-                acc[c, k] += MinvT[br.rc, i] * fc + MinvT[br.rs, i] * fs
         if hx >= 0:
             for c in range(nch):
                 acc[c, k] -= MinvT[hx, out_dofs[c]] * fx
@@ -974,8 +923,7 @@ def _bearings_needed(out_dofs, sy):
         for c in range(out_dofs.shape[0]):
             i = out_dofs[c]
             if MinvT[br.ix, i] != 0.0 or MinvT[br.iy, i] != 0.0 \
-                    or (br.hx >= 0 and MinvT[br.hx, i] != 0.0) or (br.hy >= 0 and MinvT[br.hy, i] != 0.0) \
-                    or (br.rc >= 0 and (MinvT[br.rc, i] != 0.0 or MinvT[br.rs, i] != 0.0)):
+                    or (br.hx >= 0 and MinvT[br.hx, i] != 0.0) or (br.hy >= 0 and MinvT[br.hy, i] != 0.0):
                 need[b] = True
     return need
 

@@ -32,11 +32,6 @@ STEEL_E = 208e9  # Pa
 STEEL_NU = 0.3
 #: Assumed groove curvature factor r/D for both races (paper silent).
 DEFAULT_GROOVE_CURVATURE = 0.52
-#: Density of AISI 52100 bearing steel [kg/m^3].
-STEEL_RHO = 7810.0
-#: Outer diameter D and width B [m] of the outer ring, from the SKF catalogue, of the catalog
-#: bearings that have one (:func:`ovalization_mode`).
-OUTER_RING_SECTION = {"6205-2RS": (52e-3, 15e-3), "6203-2RS": (40e-3, 12e-3)}
 
 
 @dataclass(frozen=True)
@@ -373,31 +368,3 @@ def get_bearing(name: str) -> Bearing:
         return CATALOG[name]
     except KeyError:
         raise ParameterError("bearing", name, f"must be one of {sorted(CATALOG)}") from None
-
-
-def ovalization_mode(b: Bearing, n: int = 2, catalog: str | None = None):
-    """``(f_n [Hz], m_n [kg], k_n [N/m])`` of the outer ring's in-plane flexural pair n, taken as a
-    free thin ring (inextensional: w = q cos n theta, v = -(q/n) sin n theta) of rectangular section
-    B x h, h = D/2 - R_o the thickness under the groove bottom R_o, mean radius R = (D/2 + R_o)/2:
-    omega_n = n (n^2 - 1) / sqrt(n^2 + 1) sqrt(E I / (rho A R^4)) (Hoppe 1871; Blevins 1979, table
-    9-1), modal mass m_n = pi rho A R (1 + 1/n^2) (kinetic energy of w and v; coordinate q = the
-    radial amplitude), k_n = m_n omega_n^2.  D, B from :data:`OUTER_RING_SECTION` of ``catalog``
-    (default ``b.name``: the catalog type of a bearing whose clearance, say, was changed)."""
-    name = catalog or b.name
-    if name not in OUTER_RING_SECTION:
-        raise ParameterError("outer_ring_mode", "free_ring",
-                             f"needs the outer ring's section of bearing {name!r}; known: "
-                             f"{', '.join(sorted(OUTER_RING_SECTION))}")
-    d_out, width = OUTER_RING_SECTION[name]
-    r_o = b.outer_race_diameter / 2
-    h = d_out / 2 - r_o
-    if h <= 0:
-        raise ParameterError("outer_ring_mode", "free_ring",
-                             f"the groove bottom ({2 * r_o * 1e3:.3f} mm) must lie inside the outer diameter "
-                             f"{d_out * 1e3:.1f} mm of {name}")
-    radius = (d_out / 2 + r_o) / 2
-    area, inertia = width * h, width * h ** 3 / 12
-    omega = n * (n * n - 1) / math.sqrt(n * n + 1) * math.sqrt(
-        b.youngs_modulus * inertia / (STEEL_RHO * area * radius ** 4))
-    mass = math.pi * STEEL_RHO * area * radius * (1 + 1 / n ** 2)
-    return omega / (2 * math.pi), mass, mass * omega ** 2

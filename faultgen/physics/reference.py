@@ -52,7 +52,7 @@ class NumpyModel:
         self.bearings = []
         for b, br in enumerate(sysa.bearings):
             z = int(br["nballs"])
-            dof = (int(br["ix"]), int(br["iy"]), int(br["hx"]), int(br["hy"]), int(br["rc"]), int(br["rs"]))
+            dof = (int(br["ix"]), int(br["iy"]), int(br["hx"]), int(br["hy"]))
             defects = [{name: de[name].item() for name in de.dtype.names}
                        for de in sysa.defects[br["defect_start"]:br["defect_stop"]]]
             row = {name: br[name].item() for name in br.dtype.names}
@@ -242,7 +242,7 @@ class NumpyModel:
         t, sf = self.phase(t_real)
         f = np.zeros(self.n)
         for row, dof, off, defects in self.bearings:
-            ix, iy, hx, hy, rc, rs = dof
+            ix, iy, hx, hy = dof
             rx, ry, vx, vy = u[ix], u[iy], v[ix], v[iy]
             if hx >= 0:
                 rx, vx = rx - u[hx], vx - v[hx]
@@ -253,12 +253,6 @@ class NumpyModel:
             theta = cage + off                                                 # eq. 5
             c, s = np.cos(theta), np.sin(theta)
             delta = rx * c + ry * s - row["cr"]                                # eq. 4
-            if rc >= 0:  # outer-ring ovalization: w = Re((q_c - i q_s) e^{2 i theta}), outward
-                e2 = np.exp(2j * theta)
-                zq, zv = complex(u[rc], -u[rs]), complex(v[rc], -v[rs])
-                w_ring = np.real(zq * e2)
-                w_rate = np.real(zv * e2) + 2 * cage_rate * sf * np.real(1j * zq * e2)
-                delta = delta - w_ring
             for de in defects:
                 geometric = de["profile"] == core.PROFILE_GEOMETRIC
                 edge = de["edge_b"] > 0 and not geometric and de["pit_a1"] == 0
@@ -307,8 +301,6 @@ class NumpyModel:
                                  (ph / de["span"] - 0.5) * de["width"], geometric)
                 delta = delta - np.where(inside, drop, 0.0)
             ddelta = vx * c + vy * s + cage_rate * sf * (-rx * s + ry * c)
-            if rc >= 0:
-                ddelta = ddelta - w_rate
             dpos = np.where(delta > 0, delta, 0.0)
             q = row["kb"] * dpos ** 1.5 * (1 + row["lam"] * ddelta)          # eq. 2 + film damping
             if row["chi"] != 0.0:  # Kramer: damping coefficient chi x the contact stiffness dQ/ddelta
@@ -321,9 +313,6 @@ class NumpyModel:
                 f[hx] -= fx
             if hy >= 0:
                 f[hy] -= fy
-            if rc >= 0:  # virtual work of the outward ball loads on the ring's pair
-                f[rc] += np.sum(q * np.real(e2))
-                f[rs] += np.sum(q * np.imag(e2))
         return f
 
     def __call__(self, t, y):

@@ -13,7 +13,7 @@ import scipy.optimize as sopt
 
 from faultgen import core
 from faultgen.core.signals import resample_poly
-from faultgen.physics.bearing import Bearing, ovalization_mode
+from faultgen.physics.bearing import Bearing
 from faultgen.physics import profiles
 from faultgen.physics.faults import REGISTRY, kind_of_code
 from faultgen.errors import SimulationError
@@ -25,10 +25,6 @@ G = 9.80665  # m/s^2
 OVERSAMPLE = 2
 #: Displacement above which a run is declared divergent [m] (100x any clearance + deflection).
 DIVERGENCE_LIMIT = 1e-3
-#: Weight of the outer ring's q_c in the accelerometer's reading (``outer_ring_mode``): the ring's
-#: radial displacement at the sensor's angle, w(theta_s) = q_c cos 2 theta_s + q_s sin 2 theta_s, at
-#: 12:00 (theta_s = 90 deg, CWRU's drive- and fan-end accelerometers): -q_c.
-RING_READ = -1.0
 #: Error scales: atol = rtol * scale for displacements [m] and velocities [m/s].
 DISP_SCALE = 1e-5
 VEL_SCALE = 1e-2
@@ -88,7 +84,7 @@ def bearing_record(b: Bearing, omega_shaft, theta0, lam, axial_preload: float = 
     rec["ball_radius"] = b.ball_diameter / 2
     rec["r_inner"] = b.inner_race_diameter / 2
     rec["r_outer"] = b.outer_race_diameter / 2
-    rec["ix"], rec["iy"], rec["hx"], rec["hy"], rec["rc"], rec["rs"] = 0, 1, -1, -1, -1, -1
+    rec["ix"], rec["iy"], rec["hx"], rec["hy"] = 0, 1, -1, -1
     rec["nballs"] = b.n_balls
     return rec
 
@@ -272,16 +268,6 @@ def build_system(sc: Scenario) -> SystemArrays:
         if sc.housing_coupling > 0:  # principal axes at 45 deg: k_h (1 +- coupling) (housing_coupling)
             K[n_rot, n_rot + 1] = K[n_rot + 1, n_rot] = sc.housing_coupling * k_h
         grav = np.concatenate([red.gravity_load, [0.0, sc.housing_mass]])
-    n_ring = -1
-    if sc.outer_ring_mode == "free_ring":  # the outer ring's n = 2 ovalization pair (q_c, q_s) after the others
-        _, m_r, k_r = ovalization_mode(sc.test_bearing(), 2, catalog=sc.bearing)
-        n_ring = n
-        n = n + 2
-        M, K, G_ = (np.pad(X, ((0, 2), (0, 2))) for X in (M, K, G_))
-        for d in (n_ring, n_ring + 1):
-            M[d, d] = m_r
-            K[d, d] = k_r
-        grav = np.concatenate([grav, [0.0, 0.0]])  # gravity does no work on a self-equilibrated flexure
     Minv = np.linalg.inv(M)
     test_b = sc.test_bearing()
     support_b = test_b  # the left bearing is the same type, always healthy
@@ -316,11 +302,6 @@ def build_system(sc: Scenario) -> SystemArrays:
         brec[1]["hx"], brec[1]["hy"] = n_rot, n_rot + 1
         out.append(n_rot + 1)
         names = ("x", "y", "yh")
-    if n_ring >= 0:
-        brec[1]["rc"], brec[1]["rs"] = n_ring, n_ring + 1
-        if sc.housing_mass > 0:  # the accelerometer at 12:00 reads w(90 deg) = -q_c (RING_READ)
-            out.append(n_ring)
-            names = names + ("rc",)
     f_static = -G * grav
     f_static[red.y(S - 1)] -= sc.radial_load
     # imbalance, both disks in phase: F = m e Omega^2 (cos, sin)(Omega t)
@@ -477,7 +458,7 @@ def bearing_stiffness_matrix(sysa: SystemArrays, u0, rel=1e-3) -> np.ndarray:
     n = sysa.n
     Kb = np.zeros((n, n))
     base = sysa.M @ sysa.a_static - sysa.K @ u0
-    dofs = sorted({int(br[f]) for br in sysa.bearings for f in ("ix", "iy", "hx", "hy", "rc", "rs") if br[f] >= 0})
+    dofs = sorted({int(br[f]) for br in sysa.bearings for f in ("ix", "iy", "hx", "hy") if br[f] >= 0})
     h = max(1e-9, rel * sysa.bearings["cr"].max())
     system = sysa.system(imbalance=False)  # packed once for all the evaluations
     for d in dofs:
@@ -712,8 +693,7 @@ def simulate(sc: Scenario, recording_id: str | None = None, channels=None, backg
     outputs = None
     if channels is not None:  # sample only the DOFs a kept channel needs
         outputs = [nm for nm in sysa.out_names
-                   if (nm in ("yh", "rc") and "accel" in channels)
-                   or (nm not in ("yh", "rc") and {nm, "a" + nm} & set(channels))]
+                   if (nm == "yh" and "accel" in channels) or (nm != "yh" and {nm, "a" + nm} & set(channels))]
     raw = integrate(sysa, sc, fs_int=fs_int, outputs=outputs, y0=start_state(sysa))
     chans = {}
     rng = np.random.default_rng(np.random.SeedSequence([sc.seed, 0x5EED]))
@@ -727,8 +707,6 @@ def simulate(sc: Scenario, recording_id: str | None = None, channels=None, backg
             rng.standard_normal(n_dec)  # keep the noise of the following channels
     if "yh" in raw.names and (channels is None or "accel" in channels):
         a = raw.acc[raw.names.index("yh")]
-        if "rc" in raw.names:  # the outer ring's radial acceleration at the sensor (outer_ring_mode)
-            a = a + RING_READ * raw.acc[raw.names.index("rc")]
         a = sensors.transfer_path(sc.accel_gain * (a - a.mean()), fs_int, modes)
         recorded = sc.recorded_background_gain > 0
         rng_m = np.random.default_rng(np.random.SeedSequence([sc.seed, 0xACC]))
