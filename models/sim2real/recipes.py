@@ -94,6 +94,34 @@ def _load(data_dir, progress, spec=None):
     return W, meta, classes, spec
 
 
+def _scores(truth, preds, models) -> dict:
+    """One scoring (``all`` or ``visible``): balanced accuracy per model, run and split, :func:`decide`'s
+    verdict and the paired 95 % intervals of the two mean differences."""
+    sc = {(n, r, sp): balanced_accuracy(truth[sp], preds[(n, r, sp)])
+          for n in models for r in ("A", "B") for sp in SPLITS_SCORED}
+    ci = paired_intervals({_AS_CROSSCHECK[sp]: truth[sp] for sp in SPLITS_SCORED},
+                          {(n, r, _AS_CROSSCHECK[sp]): preds[(n, r, sp)]
+                           for n in models for r in ("A", "B") for sp in SPLITS_SCORED}, models)
+    return {"scores": {f"{n} {r} on {sp}": round(v, 4) for (n, r, sp), v in sc.items()}, **decide(sc, models),
+            "intervals_95": {"gain_on_target": ci["gain_on_new"], "change_on_a_test": ci["change_on_old"]}}
+
+
+def _group_report(meta_t, pred_t, models) -> dict:
+    """The target's :func:`target_groups`: per group its size, the balanced accuracy and outer recall of
+    each model and run (``pred_t[(model, run)]``: one prediction per target recording) and B - A."""
+    truth = meta_t["fault"].astype(str).to_numpy()
+    out = {}
+    for g, mask in target_groups(meta_t).items():
+        sc = {f"{n} {r}": balanced_accuracy(truth[mask], pred_t[(n, r)][mask]) for n in models for r in ("A", "B")}
+        outer = mask & (truth != "healthy")
+        recall = {f"{n} {r}": round(float(np.mean(pred_t[(n, r)][outer] != "healthy")), 4)
+                  for n in models for r in ("A", "B")} if outer.any() else {}
+        out[g] = {"recordings": int(mask.sum()), "outer": int(outer.sum()),
+                  "scores": {k: round(v, 4) for k, v in sc.items()}, "outer_recall": recall,
+                  "b_minus_a": round(float(np.mean([sc[f"{n} B"] - sc[f"{n} A"] for n in models])), 4)}
+    return out
+
+
 def run(data_a, data_b, data_target, models=MODELS, progress: bool = True) -> dict:
     """Train ``models`` on each recipe's dataset, score them on the target and on A's test split:
     per model, run and split the balanced accuracies, the mean B - A with its paired intervals,
@@ -109,44 +137,26 @@ def run(data_a, data_b, data_target, models=MODELS, progress: bool = True) -> di
         raise FaultgenError(f"the datasets' classes differ: {list(classes)}, {list(classes_b)}, {list(classes_t)}")
     a_test = meta_a.index[(meta_a["split"] == "test").to_numpy()]
     ev = {"target": _concat([WT[s] for s in SPLITS]), "a_test": _windows_subset(WA["test"], a_test)}
-    ids = {"target": meta_t.index, "a_test": a_test}
-    meta_of = {"target": meta_t, "a_test": meta_a}
-    keep = {(kind, sp): np.ones(len(ids[sp]), bool) if kind == "all" else meta_of[sp].loc[ids[sp], "visible"].to_numpy()
-            for sp in SPLITS_SCORED for kind in ("all", "visible")}
-    truth = {k: meta_of[k[1]].loc[ids[k[1]], "fault"].astype(str).to_numpy()[m] for k, m in keep.items()}
-    preds, trained, groups_pred = {}, {}, {}
+    scored = {"target": meta_t.loc[meta_t.index], "a_test": meta_a.loc[a_test]}
+    keep = {(kind, sp): np.ones(len(m), bool) if kind == "all" else m["visible"].to_numpy()
+            for sp, m in scored.items() for kind in ("all", "visible")}
+    preds = {}  # (model, run, split) -> one prediction per scored recording
+    trained = {}
     for name in models:
         for run_name, (W, meta) in (("A", (WA, meta_a)), ("B", (WB, meta_b))):
             if progress:
                 print(f"[recipes] {name} {run_name}: fit", flush=True)
             model, trained[run_name] = _fit(W, meta, spec, classes, name)
-            for sp in SPLITS_SCORED:
-                p = _predict(model, ev[sp], classes).loc[ids[sp]].astype(str).to_numpy()
-                for kind in ("all", "visible"):
-                    preds[(kind, name, run_name, sp)] = p[keep[(kind, sp)]]
-                if sp == "target":
-                    groups_pred[(name, run_name)] = p
+            for sp, m in scored.items():
+                preds[(name, run_name, sp)] = _predict(model, ev[sp], classes).loc[m.index].astype(str).to_numpy()
     out = {"data": {"A": str(data_a), "B": str(data_b), "target": str(data_target)}, "classes": list(classes),
            "models": list(models), "trained_recordings": trained,
            "scored_recordings": {f"{kind} {sp}": int(m.sum()) for (kind, sp), m in keep.items()}}
     for kind in ("all", "visible"):
-        sc = {(n, r, sp): balanced_accuracy(truth[(kind, sp)], preds[(kind, n, r, sp)])
-              for n in models for r in ("A", "B") for sp in SPLITS_SCORED}
-        ci = paired_intervals({_AS_CROSSCHECK[sp]: truth[(kind, sp)] for sp in SPLITS_SCORED},
-                              {(n, r, _AS_CROSSCHECK[sp]): preds[(kind, n, r, sp)]
-                               for n in models for r in ("A", "B") for sp in SPLITS_SCORED}, models)
-        out[kind] = {"scores": {f"{n} {r} on {sp}": round(v, 4) for (n, r, sp), v in sc.items()}, **decide(sc, models),
-                     "intervals_95": {"gain_on_target": ci["gain_on_new"], "change_on_a_test": ci["change_on_old"]}}
-    truth_t = meta_t.loc[ids["target"], "fault"].astype(str).to_numpy()
-    out["target_groups"] = {}
-    for g, mask in target_groups(meta_t.loc[ids["target"]]).items():
-        sc = {f"{n} {r}": balanced_accuracy(truth_t[mask], groups_pred[(n, r)][mask]) for n in models for r in ("A", "B")}
-        outer = mask & (truth_t != "healthy")
-        out["target_groups"][g] = {"recordings": int(mask.sum()), "outer": int(outer.sum()),
-                                   "scores": {k: round(v, 4) for k, v in sc.items()},
-                                   "outer_recall": {f"{n} {r}": round(float(np.mean(groups_pred[(n, r)][outer] != "healthy")), 4)
-                                                    for n in models for r in ("A", "B")} if outer.any() else {},
-                                   "b_minus_a": round(float(np.mean([sc[f"{n} B"] - sc[f"{n} A"] for n in models])), 4)}
+        truth = {sp: m["fault"].astype(str).to_numpy()[keep[(kind, sp)]] for sp, m in scored.items()}
+        out[kind] = _scores(truth, {k: p[keep[(kind, k[2])]] for k, p in preds.items()}, models)
+    out["target_groups"] = _group_report(scored["target"], {(n, r): preds[(n, r, "target")]
+                                                            for n in models for r in ("A", "B")}, models)
     return out
 
 
