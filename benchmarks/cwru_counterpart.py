@@ -97,7 +97,15 @@ def _by_key(key):
     return next(p for p in PARAMETERS.values() if p.key == key)
 
 
+#: SKF catalogue bore d and width B [m] of the report's bearings, for ``inner_ring_mass = catalog``
+#: (each bearing's inner ring on the shaft: :meth:`faultgen.physics.bearing.Bearing.inner_ring_mass`).
+RING_SECTION = {"6205-2RS": (0.025, 0.015), "6203-2RS": (0.017, 0.012)}
+
+
 def _scenario(case, chain, overrides):
+    if overrides.get("inner_ring_mass") == "catalog":
+        ring = get_bearing(case["bearing"]).inner_ring_mass(*RING_SECTION[case["bearing"]])
+        overrides = {**overrides, "inner_ring_mass": ring}
     kw = {_by_key(k).name: from_key_value(_by_key(k), v) for k, v in chain.items()}
     kw.update(case.get("calibration", {}))  # Scenario fields fitted to the healthy 97 (SI)
     kw.update({_by_key(k).name: from_key_value(_by_key(k), v) for k, v in overrides.items()})

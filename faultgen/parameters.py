@@ -349,6 +349,13 @@ PARAMETERS: dict[str, Parameter] = {p.name: p for p in [
       "cross stiffness k_xy of the housing support as a fraction of its direct stiffness (principal "
       "axes at 45 deg to the vertical, stiffnesses k_h (1 +- coupling); 0 = isotropic: a horizontal "
       "force does not move the housing vertically; without a housing, none)", low=0.0, high=0.95),
+    # -- the inner rings' mass on the shaft (faultgen.physics.simulate.build_system) -----------------
+    # A bearing's inner ring is press-fitted on the shaft and moves with it: its mass belongs to the
+    # shaft's bearing station, which reacts every contact force (decisions/0300).
+    P("inner_ring_mass", "bearing", "float", 0.0,
+      "mass of each bearing's inner ring, added to the shaft at both bearing stations (both planes, and "
+      "its weight); 0 = the shaft alone (Bearing.inner_ring_mass gives a ring's mass from its bore and "
+      "width)", unit="kg", low=0.0, high=100.0),
     # -- contact damping proportional to the contact stiffness (faultgen.core.dynamics) --------------
     # Kramer's rule for rolling bearings, c = chi k (chi = 0.25 ... 2.5 x 1e-5 s), per ball:
     # Q = k_b d^1.5 (1 + lambda dd/dt) + chi (dQ/dd) dd/dt; 0 = none (the Hunt-Crossley factor alone).

@@ -30,6 +30,7 @@ IN = 0.0254  # one inch in metres
 #: Assumed material when a catalog entry gives none: AISI 52100 bearing steel.
 STEEL_E = 208e9  # Pa
 STEEL_NU = 0.3
+STEEL_RHO = 7810.0  # kg/m^3
 #: Assumed groove curvature factor r/D for both races (paper silent).
 DEFAULT_GROOVE_CURVATURE = 0.52
 
@@ -113,6 +114,18 @@ class Bearing:
     def outer_race_diameter(self) -> float:
         """Groove-bottom diameter of the outer raceway d_o [m]."""
         return self.pitch_diameter + self.ball_diameter + self.clearance
+
+    def inner_ring_mass(self, bore: float, width: float, density: float = STEEL_RHO) -> float:
+        """Mass [kg] of the inner ring as a steel annulus from the bore d [m] to the groove-bottom
+        diameter d_i, of width B [m]: rho pi (d_i^2 - d^2) B / 4 (the shoulders above the groove
+        bottom left out: a lower bound). SKF catalogue: 6205 d = 25 mm, B = 15 mm (0.031 kg);
+        6203 d = 17 mm, B = 12 mm."""
+        d_i = self.inner_race_diameter
+        if not 0.0 < bore < d_i:
+            raise ParameterError("bore", bore, f"must lie in (0, d_i = {d_i * 1e3:.4g} mm)")
+        if width <= 0.0:
+            raise ParameterError("width", width, "must be > 0")
+        return density * math.pi * (d_i ** 2 - bore ** 2) * width / 4
 
     @property
     def ball_spacing_angle(self) -> float:

@@ -269,10 +269,17 @@ def build_system(sc: Scenario) -> SystemArrays:
     K = red.K
     G_ = red.G
     grav = red.gravity_load
+    if sc.inner_ring_mass > 0:  # each bearing's inner ring moves with its shaft station (0300)
+        M, grav = M.copy(), grav.copy()
+        for st in (0, S - 1):
+            M[red.x(st), red.x(st)] += sc.inner_ring_mass
+            M[red.y(st), red.y(st)] += sc.inner_ring_mass
+            grav[red.y(st)] += sc.inner_ring_mass
+    M_rot = M
     if sc.housing_mass > 0:
         n = n_rot + 2
         M = np.zeros((n, n))
-        M[:n_rot, :n_rot] = red.M
+        M[:n_rot, :n_rot] = M_rot
         K = np.zeros((n, n))
         K[:n_rot, :n_rot] = red.K
         G_ = np.zeros((n, n))
@@ -283,7 +290,7 @@ def build_system(sc: Scenario) -> SystemArrays:
             K[d, d] = k_h
         if sc.housing_coupling > 0:  # principal axes at 45 deg: k_h (1 +- coupling) (housing_coupling)
             K[n_rot, n_rot + 1] = K[n_rot + 1, n_rot] = sc.housing_coupling * k_h
-        grav = np.concatenate([red.gravity_load, [0.0, sc.housing_mass]])
+        grav = np.concatenate([grav, [0.0, sc.housing_mass]])
     Minv = np.linalg.inv(M)
     test_b = sc.test_bearing()
     support_b = test_b  # the left bearing is the same type, always healthy
@@ -332,7 +339,7 @@ def build_system(sc: Scenario) -> SystemArrays:
     # amplitude = ratio x the bearing's static load, taken as radial_load + half the rotor weight
     # (the paper rig's supports carry its symmetric weight equally; an assumption stated once here)
     if sc.rotating_load_ratio > 0:
-        f_rot = sc.rotating_load_ratio * (sc.radial_load + 0.5 * G * float(red.gravity_load.sum()))
+        f_rot = sc.rotating_load_ratio * (sc.radial_load + 0.5 * G * float(grav[:n_rot].sum()))
         fc[red.x(S - 1)] += f_rot
         fs_[red.y(S - 1)] += f_rot
     sysa = SystemArrays(
