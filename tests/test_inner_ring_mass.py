@@ -119,3 +119,20 @@ def test_ring_mass_raises_the_housing_response_to_a_notch():
 
     ratio = accel_rms(RING) / accel_rms(0.0)
     assert 1.3 < ratio < 2.5, ratio
+
+
+def test_report_catalog_ring_per_bearing():
+    """``--set inner_ring_mass=catalog`` of the counterpart report gives each scenario its bearing's
+    catalogue ring (6205 0.0315 kg, 6203 0.0135 kg); without it the shaft alone."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    import cwru_counterpart as cc
+
+    for bearing, ring in (("6205-2RS", 0.0315), ("6203-2RS", 0.0135)):
+        case = {"bearing": bearing, "rpm": 1796.0, "fault": "outer", "fs": 12000.0, "seed": 3,
+                "size_m": 0.007 * cc.IN, "clock": "6:00"}
+        sc = cc._scenario(case, cc.CHAIN, {**cc.PHYSICS, "inner_ring_mass": "catalog"})
+        assert sc.inner_ring_mass == pytest.approx(ring, abs=1e-4)
+        assert cc._scenario(case, cc.CHAIN, cc.PHYSICS).inner_ring_mass == 0.0
