@@ -330,6 +330,14 @@ PARAMETERS: dict[str, Parameter] = {p.name: p for p in [
       "where a race pit lies across the track (defect_shape = pit): centre (on the contact) or contact "
       "(at the groove bottom, the contact e = f D alpha beside it at the axial preload's contact angle)",
       choices=("centre", "contact")),
+    # 'centre': a ball spot on the rolling track's centre line whenever it is on the track;
+    # 'isotropic': the wandering spin axis puts it at an offset e across the track, uniform in [-r, r]
+    # per spin revolution (Archimedes: the height of an isotropic point along an axis; decision 0303).
+    P("ball_spot_offset", "defect", "choice", "centre",
+      "where a ball spot meets the contact across the track (defect_shape = pit): centre (on the "
+      "contact's centre line) or isotropic (the wandering spin axis: an offset uniform in [-r, r], r the "
+      "ball radius, drawn per spin revolution; partly or not in the contact ellipse)",
+      choices=("centre", "isotropic")),
     # -- shaft-speed profile of the recording (faultgen.physics.profiles) -----------------------------
     P("speed_profile", "operating", "choice", "constant",
       "shaft speed over the recording: constant (rpm, with speed_fluctuation), ramp (linear rpm -> rpm_end), "

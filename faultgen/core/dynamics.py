@@ -83,7 +83,10 @@ rectangular profile [m], ``width`` W and ``depth`` H [m]; per kind:
   [m/N^(1/3)] of the contact that meets the spall (outer race, inner race; a ball spot: outer,
   inner), for a circular pit (below); 0 = a groove across the whole track.
   ``pit_offset``: distance e [m] across the track from the contact centre to a race pit's centre
-  (below; 0 = the pit centred on the contact; a ball spot's pit is always centred).
+  (below; 0 = the pit centred on the contact).
+  ``spot_wander``: a ball spot's pit sits e = spot_wander (2 u - 1) [m] across the track from the
+  contact centre in spin revolution k, u = :func:`unit_hash` (k, ``track_seed`` + 1), the same e
+  against both races (an isotropic spin axis: e uniform in [-r, r] for spot_wander = r); 0 = centred.
   ``edge_b`` / ``edge_b_inner``: half-length along the track of the Hertz contact ellipse at unit
   deflection [m^(1/2)] (b = edge_b d^(1/2), i.e. b ~ Q^(1/3)) of the contact that meets the spall
   (a ball spot: outer, inner), for the progressive edge crossing of a rectangular groove (below);
@@ -176,7 +179,7 @@ DEFECT_DTYPE = np.dtype([
     ("off_track", np.float64), ("track_seed", np.int64),
     ("pit_a1", np.float64), ("pit_a1_inner", np.float64),
     ("edge_b", np.float64), ("edge_b_inner", np.float64),
-    ("pit_offset", np.float64),
+    ("pit_offset", np.float64), ("spot_wander", np.float64),
 ], align=True)
 
 TWO_PI = 2.0 * math.pi
@@ -439,6 +442,15 @@ def _drop_pit(d, kb, a1, c, e):
 
 
 @njit(cache=True)
+def _spot_offset(de, g):
+    """Offset e [m] across the track of ball spot ``de`` from the contact centre in the spin
+    revolution of spot angle ``g`` [rad] (k = floor(g / 2 pi + 1/4)): spot_wander (2 u - 1),
+    u = unit_hash(k, track_seed + 1)."""
+    k = np.int64(math.floor(g / TWO_PI + 0.25))
+    return de.spot_wander * (2.0 * unit_hash(k, de.track_seed + np.int64(1)) - 1.0)
+
+
+@njit(cache=True)
 def _drop_edge(d, eb, s, w, cd):
     """Deflection loss [m] of a ball whose contact (deflection ``d`` > 0, half-length along the track
     b = eb d^(1/2)) is centred ``s`` [m] past the leading edge of a groove of width ``w`` [m]: the
@@ -605,6 +617,7 @@ def _bearing_force_cage(b, t, t_flag, sf, y, sy, cage):
                     # the spot is on the rolling track in this spin revolution (off_track = 0: in every one)
                     if de.off_track == 0.0 or \
                             unit_hash(np.int64(math.floor(g / TWO_PI + 0.25)), de.track_seed) >= de.off_track:
+                        e = 0.0 if de.spot_wander == 0.0 else _spot_offset(de, g)
                         g -= TWO_PI * math.floor(g / TWO_PI)
                         if edge:  # the patch passes the spot's edges, against either race
                             d -= _drop_edge(d, de.edge_b, _edge_s(g, de.span, de.width), de.width, de.cd)
@@ -620,7 +633,7 @@ def _bearing_force_cage(b, t, t_flag, sf, y, sy, cage):
                             else:
                                 drop = de.cd
                             if de.pit_a1 > 0.0 and d > 0.0:  # a pit narrower than the contact ellipse
-                                drop = min(drop, _drop_pit(d, kb, de.pit_a1, _pit_chord(de.width, g / de.span, geometric), 0.0))
+                                drop = min(drop, _drop_pit(d, kb, de.pit_a1, _pit_chord(de.width, g / de.span, geometric), e))
                             d -= drop
                         elif g >= math.pi and g - math.pi < de.span:  # the spot faces the inner race
                             if geometric:
@@ -630,7 +643,7 @@ def _bearing_force_cage(b, t, t_flag, sf, y, sy, cage):
                                 drop = de.cd_inner
                             if de.pit_a1_inner > 0.0 and d > 0.0:
                                 drop = min(drop, _drop_pit(d, kb, de.pit_a1_inner,
-                                                           _pit_chord(de.width, (g - math.pi) / de.span, geometric), 0.0))
+                                                           _pit_chord(de.width, (g - math.pi) / de.span, geometric), e))
                             d -= drop
         if d > 0.0:
             dd = rvx * cj + rvy * sj + wcv * sf * (-rx * sj + ry * cj)

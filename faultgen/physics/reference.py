@@ -276,12 +276,17 @@ class NumpyModel:
                     j = de["ball"]
                     r_b = row["ball_radius"]
                     extra = 0.0
+                    lateral = 0.0
+                    if de["spot_wander"] > 0:  # the spin axis wanders: the spot's height along it,
+                        # uniform in [-r, r] (Archimedes), held over a spin revolution
+                        k = math.floor((float(g) + de["width"] / (2 * r_b)) / (2 * math.pi) + 0.25)
+                        lateral = de["spot_wander"] * (2 * splitmix_unit(k, int(de["track_seed"]) + 1) - 1)
                     for face, rr, concave, a1 in ((0.0, row["r_outer"], True, de["pit_a1"]),
                                                   (math.pi, row["r_inner"], False, de["pit_a1_inner"])):
                         rel = float(_wrap(g - face))
                         if abs(rel) < de["width"] / (2 * r_b):
                             extra += float(self._pit(delta[j], self._spot_drop(row, de, rel, rr, concave), a1,
-                                                     row["kb"], de["width"], rel * r_b, geometric))
+                                                     row["kb"], de["width"], rel * r_b, geometric, lateral))
                     if de["off_track"] > 0:  # spin revolution from a quarter turn before the outer contact
                         half = de["width"] / (2 * row["ball_radius"])
                         k = math.floor((float(g) + half) / (2 * math.pi) + 0.25)

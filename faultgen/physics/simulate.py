@@ -242,6 +242,10 @@ def scenario_defects(sc: Scenario, b: Bearing, omega_shaft):
             if int(rec["kind"]) in (core.DEFECT_OUTER, core.DEFECT_INNER):
                 race = "inner" if int(rec["kind"]) == core.DEFECT_INNER else "outer"
                 rec["pit_offset"] = pit_offset(b, race, sc.axial_preload)
+    if sc.defect_shape == "pit" and sc.ball_spot_offset == "isotropic":  # the wandering spin axis (0303)
+        for rec in rows:
+            if int(rec["kind"]) == core.DEFECT_BALL:
+                rec["spot_wander"] = b.ball_diameter / 2
     return [with_edge(rec, b) for rec in rows] if sc.defect_edge == "hertz" else rows
 
 
