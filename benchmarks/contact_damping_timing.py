@@ -8,7 +8,9 @@ notches (outer at 6:00, inner, ball), best of 3, on the tree first on PYTHONPATH
     (old: a tree without the parameters; default: their defaults; kramer: lambda 0, chi 8 us;
     hertz: defect_edge = hertz; housing3k: housing_frequency = 3000 Hz; housing3k_hertz: both, decision 0294;
     housing3k_pit: housing_frequency = 3000 Hz and defect_shape = pit, decision 0296;
-    housing3k_pit_contact: and pit_offset = contact, decision 0299)
+    housing3k_pit_contact: and pit_offset = contact, decision 0299; housing3k_pit_gate: housing3k_pit and
+    ball_off_track = 0.5, decision 0286; housing3k_pit_wander: housing3k_pit and ball_spot_offset =
+    isotropic, decision 0303)
 """
 import json, math, sys
 from _option_timing import cost
@@ -25,5 +27,7 @@ settings = {"old": {}, "default": {"contact_damping_time": 0.0},
             "housing3k": {"housing_frequency": 3000.0},
             "housing3k_hertz": {"housing_frequency": 3000.0, "defect_edge": "hertz"},
             "housing3k_pit": {"housing_frequency": 3000.0, "defect_shape": "pit"},
-            "housing3k_pit_contact": {"housing_frequency": 3000.0, "defect_shape": "pit", "pit_offset": "contact"}}
+            "housing3k_pit_contact": {"housing_frequency": 3000.0, "defect_shape": "pit", "pit_offset": "contact"},
+            "housing3k_pit_gate": {"housing_frequency": 3000.0, "defect_shape": "pit", "ball_off_track": 0.5},
+            "housing3k_pit_wander": {"housing_frequency": 3000.0, "defect_shape": "pit", "ball_spot_offset": "isotropic"}}
 print(json.dumps(cost(base, kinds, {c: settings[c] for c in configs}, T)))

@@ -76,7 +76,9 @@ NOT_DIAGNOSABLE = {"197", "198", "199", "200"}
 FIGURE_FILES = {"outer": "130", "inner": "105", "ball": "222"}
 SIM_DURATION = 2.0
 #: Physics options of the report's configuration (recipe keys), each adopted by the rule of
-#: docs/decisions/0282 (``--baseline``: none of them): 0286 the ball spot's wandering spin axis;
+#: docs/decisions/0282 (``--baseline``: none of them): 0286 the ball spot's wandering spin axis, as
+#: 0303 has it: the spot's pit at an offset uniform in [-r, r] across the track per spin revolution
+#: (ball_spot_offset = isotropic, in place of 0286's 0/1 gate ball_off_track = 0.5);
 #: 0288 CWRU's documented load, gravity only (the model rotor's weight + 20 N: a 2 hp motor's rotor
 #: of 5-7 kg), and a wave-spring axial preload of 125 N (SKF's F = k d, k = 0.005 kN/mm, d = 25 mm);
 #: 0289 a housing cross stiffness of 0.2 x its direct stiffness (principal axes not aligned with
@@ -85,7 +87,7 @@ SIM_DURATION = 2.0
 #: 2.65 / 3.23 kHz, 97's 2.69 / 3.25 kHz; benchmarks/cwru_housing_modes.py); 0296 CWRU's EDM faults as
 #: circular pits of the documented diameter, narrower than the Hertz contact ellipse (2a ~ 1 mm at the
 #: preload's ball load), which unload their ball only partly (defect_shape = pit).
-PHYSICS = {"ball_off_track": 0.5, "radial_load": 20.0, "axial_preload": 125.0, "housing_coupling": 0.2,
+PHYSICS = {"ball_spot_offset": "isotropic", "radial_load": 20.0, "axial_preload": 125.0, "housing_coupling": 0.2,
            "housing_frequency": 3000.0, "defect_shape": "pit"}
 #: The chain fitted to the healthy 97 on each channel (faultgen calibrate's fit) in place of the
 #: recipe centre's mounting resonance and background (docs/decisions/0287).

@@ -1,6 +1,7 @@
 """The report's configuration (benchmarks/cwru_counterpart.py PHYSICS, decision 0296) simulates CWRU's
 EDM faults as circular pits: every defect row of a report scenario carries the contact-ellipse constant
-of the race it meets, and at the preload's ball load the pit takes the share of the load 0296 states."""
+of the race it meets, and at the preload's ball load the pit takes the share of the load 0296 states; a
+ball spot's pit wanders across the track (0303: spot_wander = the ball radius, no 0/1 gate)."""
 import math
 import sys
 from pathlib import Path
@@ -25,10 +26,15 @@ def _rows(fault, size_in, overrides):
 def test_report_faults_are_pits_and_baseline_grooves(fault):
     _, rows = _rows(fault, 0.021, cc.PHYSICS)
     assert rows and all(r["pit_a1"] > 0 for r in rows)
-    if fault == "ball":  # a ball spot meets both races: the inner race's ellipse too
+    r_ball = cc._scenario({"bearing": "6205-2RS", "rpm": 1796.0, "fault": "healthy", "fs": 12000.0, "seed": 3},
+                          cc.CHAIN, {}).test_bearing().ball_diameter / 2
+    if fault == "ball":  # a ball spot meets both races: the inner race's ellipse too; it wanders (0303)
         assert all(r["pit_a1_inner"] > 0 for r in rows)
+        assert all(r["spot_wander"] == r_ball and r["off_track"] == 0 for r in rows)
+    else:
+        assert all(r["spot_wander"] == 0 for r in rows)
     _, grooves = _rows(fault, 0.021, {})  # --baseline: the groove across the track
-    assert grooves and all(r["pit_a1"] == 0 and r["pit_a1_inner"] == 0 for r in grooves)
+    assert grooves and all(r["pit_a1"] == 0 and r["pit_a1_inner"] == 0 and r["spot_wander"] == 0 for r in grooves)
 
 
 @pytest.mark.parametrize("size_in, share", [(0.007, 0.27), (0.014, 0.52), (0.021, 0.74), (0.028, 0.90)])
