@@ -338,6 +338,13 @@ PARAMETERS: dict[str, Parameter] = {p.name: p for p in [
       "contact's centre line) or isotropic (the wandering spin axis: an offset uniform in [-r, r], r the "
       "ball radius, drawn per spin revolution; partly or not in the contact ellipse)",
       choices=("centre", "isotropic")),
+    # 'none': both contacts of a ball on its equator; 'jones': under an axial preload the ball's axis
+    # by Jones' raceway control, the two contacts at heights +-s along it (decision 0304).
+    P("ball_raceway_control", "defect", "choice", "none",
+      "the ball's rotation axis under the axial preload (ball_spot_offset = isotropic): none (both "
+      "contacts on the ball's equator) or jones (raceway control, Jones' criterion: the outer and inner "
+      "contacts at heights +-s along the axis, so a wandering spot meets them at different offsets)",
+      choices=("none", "jones")),
     # -- shaft-speed profile of the recording (faultgen.physics.profiles) -----------------------------
     P("speed_profile", "operating", "choice", "constant",
       "shaft speed over the recording: constant (rpm, with speed_fluctuation), ramp (linear rpm -> rpm_end), "

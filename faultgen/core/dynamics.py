@@ -87,6 +87,8 @@ rectangular profile [m], ``width`` W and ``depth`` H [m]; per kind:
   ``spot_wander``: a ball spot's pit sits e = spot_wander (2 u - 1) [m] across the track from the
   contact centre in spin revolution k, u = :func:`unit_hash` (k, ``track_seed`` + 1), the same e
   against both races (an isotropic spin axis: e uniform in [-r, r] for spot_wander = r); 0 = centred.
+  ``spot_tilt`` s [m]: the contacts at heights +-s along the ball's axis (raceway control under an
+  axial load): the spot meets the outer race at e - s, the inner at e + s; 0 = both on the equator.
   ``edge_b`` / ``edge_b_inner``: half-length along the track of the Hertz contact ellipse at unit
   deflection [m^(1/2)] (b = edge_b d^(1/2), i.e. b ~ Q^(1/3)) of the contact that meets the spall
   (a ball spot: outer, inner), for the progressive edge crossing of a rectangular groove (below);
@@ -179,7 +181,7 @@ DEFECT_DTYPE = np.dtype([
     ("off_track", np.float64), ("track_seed", np.int64),
     ("pit_a1", np.float64), ("pit_a1_inner", np.float64),
     ("edge_b", np.float64), ("edge_b_inner", np.float64),
-    ("pit_offset", np.float64), ("spot_wander", np.float64),
+    ("pit_offset", np.float64), ("spot_wander", np.float64), ("spot_tilt", np.float64),
 ], align=True)
 
 TWO_PI = 2.0 * math.pi
@@ -633,7 +635,8 @@ def _bearing_force_cage(b, t, t_flag, sf, y, sy, cage):
                             else:
                                 drop = de.cd
                             if de.pit_a1 > 0.0 and d > 0.0:  # a pit narrower than the contact ellipse
-                                drop = min(drop, _drop_pit(d, kb, de.pit_a1, _pit_chord(de.width, g / de.span, geometric), e))
+                                drop = min(drop, _drop_pit(d, kb, de.pit_a1, _pit_chord(de.width, g / de.span, geometric),
+                                                             e - de.spot_tilt))
                             d -= drop
                         elif g >= math.pi and g - math.pi < de.span:  # the spot faces the inner race
                             if geometric:
@@ -643,7 +646,8 @@ def _bearing_force_cage(b, t, t_flag, sf, y, sy, cage):
                                 drop = de.cd_inner
                             if de.pit_a1_inner > 0.0 and d > 0.0:
                                 drop = min(drop, _drop_pit(d, kb, de.pit_a1_inner,
-                                                           _pit_chord(de.width, (g - math.pi) / de.span, geometric), e))
+                                                           _pit_chord(de.width, (g - math.pi) / de.span, geometric),
+                                                           e + de.spot_tilt))
                             d -= drop
         if d > 0.0:
             dd = rvx * cj + rvy * sj + wcv * sf * (-rx * sj + ry * cj)

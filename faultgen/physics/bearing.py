@@ -236,6 +236,30 @@ class Bearing:
         return {"contact_angle": alpha, "ball_load": q, "approach": A * (cos0 / math.cos(alpha) - 1.0),
                 "radial_interference": (q * math.cos(alpha) / K) ** (2.0 / 3.0)}
 
+    def raceway_control(self, axial_load: float) -> dict:
+        """The ball's rotation axis under a pure axial load F_a [N] by raceway control (Jones 1960;
+        Harris & Kotzalas 2007, *Advanced Concepts of Bearing Technology*, ch. 2): the ball rolls
+        without pivoting on the controlling race, its axis (relative to the cage) at beta from the
+        bearing axis, tan beta = sin alpha / (cos alpha + D / d_m) (outer control) or
+        sin alpha / (cos alpha - D / d_m) (inner control), alpha the loaded contact angle of
+        :meth:`axial_preload`.  Jones' criterion: outer control iff Q_o a_o E_o cos(alpha_o - alpha_i)
+        > Q_i a_i E_i, which with alpha_o = alpha_i and Q_o = Q_i (no centrifugal load in this model)
+        is a_o E_o > a_i E_i (a the transverse semi-axis, E the Hamrock–Brewe elliptic integral of
+        the contact; the ratio does not depend on Q).  The contact points then lie at heights
+        +-s along the ball's axis, s = r sin(alpha - beta) (the outer contact at +s).
+
+        Returns ``{"contact_angle": alpha [rad], "control": "outer" | "inner", "beta": beta [rad],
+        "tilt": s [m]}``."""
+        pre = self.axial_preload(axial_load)
+        alpha, q = pre["contact_angle"], pre["ball_load"]
+        ae = {race: self.contact_ellipse(race, q)[0] * hamrock_brewe(*self.contact_curvatures(race))[1]
+              for race in ("outer", "inner")}
+        control = "outer" if ae["outer"] > ae["inner"] else "inner"
+        g = self.ball_diameter / self.pitch_diameter
+        beta = math.atan(math.sin(alpha) / (math.cos(alpha) + (g if control == "outer" else -g)))
+        return {"contact_angle": alpha, "control": control, "beta": beta,
+                "tilt": self.ball_diameter / 2 * math.sin(alpha - beta)}
+
     # -- lubrication (EHL) ------------------------------------------------------------------------
     def film_thickness(self, rpm: float, ball_load: float, race: str = "inner",
                        viscosity: float = 0.05, pressure_viscosity: float = 2.0e-8) -> float:

@@ -285,8 +285,10 @@ class NumpyModel:
                                                   (math.pi, row["r_inner"], False, de["pit_a1_inner"])):
                         rel = float(_wrap(g - face))
                         if abs(rel) < de["width"] / (2 * r_b):
+                            # the contacts at heights +-s along the ball's axis (raceway control)
+                            side = lateral - de["spot_tilt"] if concave else lateral + de["spot_tilt"]
                             extra += float(self._pit(delta[j], self._spot_drop(row, de, rel, rr, concave), a1,
-                                                     row["kb"], de["width"], rel * r_b, geometric, lateral))
+                                                     row["kb"], de["width"], rel * r_b, geometric, side))
                     if de["off_track"] > 0:  # spin revolution from a quarter turn before the outer contact
                         half = de["width"] / (2 * row["ball_radius"])
                         k = math.floor((float(g) + half) / (2 * math.pi) + 0.25)

@@ -246,6 +246,8 @@ def scenario_defects(sc: Scenario, b: Bearing, omega_shaft):
         for rec in rows:
             if int(rec["kind"]) == core.DEFECT_BALL:
                 rec["spot_wander"] = b.ball_diameter / 2
+                if sc.ball_raceway_control == "jones" and sc.axial_preload > 0:  # decision 0304
+                    rec["spot_tilt"] = b.raceway_control(sc.axial_preload)["tilt"]
     return [with_edge(rec, b) for rec in rows] if sc.defect_edge == "hertz" else rows
 
 
