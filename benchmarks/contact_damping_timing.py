@@ -10,7 +10,7 @@ notches (outer at 6:00, inner, ball), best of 3, on the tree first on PYTHONPATH
     housing3k_pit: housing_frequency = 3000 Hz and defect_shape = pit, decision 0296;
     housing3k_pit_contact: and pit_offset = contact, decision 0299; housing3k_pit_gate: housing3k_pit and
     ball_off_track = 0.5, decision 0286; housing3k_pit_wander: housing3k_pit and ball_spot_offset =
-    isotropic, decision 0303)
+    isotropic, decision 0303; housing3k_pit_jones: and ball_raceway_control = jones, decision 0304)
 """
 import json, math, sys
 from _option_timing import cost
@@ -29,5 +29,7 @@ settings = {"old": {}, "default": {"contact_damping_time": 0.0},
             "housing3k_pit": {"housing_frequency": 3000.0, "defect_shape": "pit"},
             "housing3k_pit_contact": {"housing_frequency": 3000.0, "defect_shape": "pit", "pit_offset": "contact"},
             "housing3k_pit_gate": {"housing_frequency": 3000.0, "defect_shape": "pit", "ball_off_track": 0.5},
-            "housing3k_pit_wander": {"housing_frequency": 3000.0, "defect_shape": "pit", "ball_spot_offset": "isotropic"}}
+            "housing3k_pit_wander": {"housing_frequency": 3000.0, "defect_shape": "pit", "ball_spot_offset": "isotropic"},
+            "housing3k_pit_jones": {"housing_frequency": 3000.0, "defect_shape": "pit", "ball_spot_offset": "isotropic",
+                                    "ball_raceway_control": "jones"}}
 print(json.dumps(cost(base, kinds, {c: settings[c] for c in configs}, T)))
