@@ -226,7 +226,7 @@ def _figure(path, panels):
 
 def file_study(prog, doc, argv, fs=12000.0):
     """The command line of a study of single 12 kHz drive-end fault files of the dev set
-    (``cwru_band_power``, ``cwru_period_peaks``): ``files``, ``--realdata``, ``--set KEY=VALUE``.
+    (``cwru_band_power``, ``cwru_period_peaks``, ``cwru_ball_lines``): ``files``, ``--realdata``, ``--set KEY=VALUE``.
     Returns ``(files, physics overrides, healthy case, {file: case})``, or the exit status: 0 (a line
     on stderr) without the dev set, 2 for a file that is not such a fault file."""
     import argparse
