@@ -330,6 +330,21 @@ PARAMETERS: dict[str, Parameter] = {p.name: p for p in [
       "where a race pit lies across the track (defect_shape = pit): centre (on the contact) or contact "
       "(at the groove bottom, the contact e = f D alpha beside it at the axial preload's contact angle)",
       choices=("centre", "contact")),
+    # 'centre': a ball spot on the rolling track's centre line whenever it is on the track;
+    # 'isotropic': the wandering spin axis puts it at an offset e across the track, uniform in [-r, r]
+    # per spin revolution (Archimedes: the height of an isotropic point along an axis; decision 0303).
+    P("ball_spot_offset", "defect", "choice", "centre",
+      "where a ball spot meets the contact across the track (defect_shape = pit): centre (on the "
+      "contact's centre line) or isotropic (the wandering spin axis: an offset uniform in [-r, r], r the "
+      "ball radius, drawn per spin revolution; partly or not in the contact ellipse)",
+      choices=("centre", "isotropic")),
+    # 'none': both contacts of a ball on its equator; 'jones': under an axial preload the ball's axis
+    # by Jones' raceway control, the two contacts at heights +-s along it (decision 0304).
+    P("ball_raceway_control", "defect", "choice", "none",
+      "the ball's rotation axis under the axial preload (ball_spot_offset = isotropic): none (both "
+      "contacts on the ball's equator) or jones (raceway control, Jones' criterion: the outer and inner "
+      "contacts at heights +-s along the axis, so a wandering spot meets them at different offsets)",
+      choices=("none", "jones")),
     # -- shaft-speed profile of the recording (faultgen.physics.profiles) -----------------------------
     P("speed_profile", "operating", "choice", "constant",
       "shaft speed over the recording: constant (rpm, with speed_fluctuation), ramp (linear rpm -> rpm_end), "
