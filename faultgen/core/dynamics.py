@@ -737,12 +737,18 @@ def _table_shaft_phase(t, t_flag, omega, fm):
 @njit(cache=True, inline='always')
 def rhs(t, t_flag, y, dy, sy):
     """Right-hand side dy/dt of eq. 1 with the bearing forces of system ``sy``; writes into ``dy``."""
-    _rhs(t, t_flag, y, dy, np.empty(sy.ABT.shape[1]), sy)
+    work = np.empty(sy.ABT.shape[1] + 2)
+    work[sy.ABT.shape[1]] = np.nan  # no t_flag held (see _rhs)
+    _rhs(t, t_flag, y, dy, work, sy)
 
 
 @njit(**_INTERNAL)  # called, not inlined: one compiled copy for its 7 call sites in the step loops and the others
 def _rhs(t, t_flag, y, dy, work, sy):
-    """:func:`rhs` with ``work``, a scratch vector of ``sy.ABT.shape[1]`` doubles.
+    """:func:`rhs` with ``work``, a scratch vector of ``w + 2`` doubles (``w = sy.ABT.shape[1]``), entry
+    ``w`` NaN where first used: the accelerations accumulate in its first w, and the last two
+    hold the switch time ``t_flag`` of the last call and, with a sinusoidal speed fluctuation, its
+    rotation time phi(t_flag) (the adaptive integrator holds ``t_flag`` at the step's midpoint for
+    all the step's stages: one sine per step instead of one per stage; the same value).
 
     Called, not inlined (one compiled copy of the contact kernel, issue 32).  Its arrays, and every
     array of ``sy``, are :func:`_borrowed` on entry, so that the body holds no reference counts (the
@@ -754,22 +760,45 @@ def _rhs(t, t_flag, y, dy, work, sy):
     sy = _borrowed_system(sy)
     n, ABT, MinvT, bearings = sy.n, sy.ABT, sy.MinvT, sy.bearings
     a_static, a_cos, a_sin = sy.a_static, sy.a_cos, sy.a_sin
-    ph, sf, ph_flag, ct, st = _shaft_phase(t, t_flag, sy.omega, sy.fm)
+    w = ABT.shape[1]
+    fm = sy.fm
+    if fm[0] > 0.0:  # sinusoidal fluctuation (:func:`_shaft_phase`), phi(t_flag) kept per t_flag
+        if t_flag != work[w]:
+            work[w] = t_flag
+            work[w + 1] = _sine_phase(t_flag, fm)[0]
+        ph, sf = _sine_phase(t, fm)
+        amp = sf * sf
+        ph_flag = work[w + 1]
+        ct = amp * math.cos(sy.omega * ph)
+        st = amp * math.sin(sy.omega * ph)
+    elif fm[0] == 0.0:  # steady speed (the other cases of :func:`_shaft_phase`, not compiled twice)
+        ph, sf, ph_flag, ct, st = t, 1.0, t_flag, math.cos(sy.omega * t), math.sin(sy.omega * t)
+    else:  # a speed table
+        ph, sf, ph_flag, ct, st = _table_shaft_phase(t, t_flag, sy.omega, fm)
     # the accelerations accumulate in ``work`` (w >= n entries, the padding stays 0): the same
     # operations in the same order per row as a sweep over n, on whole SIMD vectors (measured:
     # the linear part 1.7x faster than sweeping n = 14 columns into dy)
-    w = ABT.shape[1]
     for i in range(n):
         dy[i] = y[n + i]
         work[i] = a_static[i] + a_cos[i] * ct + a_sin[i] * st
     for i in range(n, w):
         work[i] = 0.0
     # linear part [A B] y as column sweeps over the transposed matrix: w independent
-    # accumulators with unit stride (vectorizes; a row-wise dot product would be latency bound)
-    for k in range(2 * n):
+    # accumulators with unit stride (vectorizes; a row-wise dot product would be latency bound).
+    # Four rows of ABT per sweep: each column adds the same products in the same order (the same
+    # bits), but loads and stores its accumulator once per four rows -- one sweep per row waited on
+    # the previous sweep's stores at every row.
+    k = 0
+    while k + 4 <= 2 * n:
+        y0, y1, y2, y3 = y[k], y[k + 1], y[k + 2], y[k + 3]
+        for i in range(w):
+            work[i] = (((work[i] + ABT[k, i] * y0) + ABT[k + 1, i] * y1) + ABT[k + 2, i] * y2) + ABT[k + 3, i] * y3
+        k += 4
+    while k < 2 * n:
         yk = y[k]
         for i in range(w):
             work[i] += ABT[k, i] * yk
+        k += 1
     cage = (0.0, 0.0, 0.0, 0.0, 0.0)
     for b in range(bearings.shape[0]):
         br = bearings[b]
@@ -780,14 +809,19 @@ def _rhs(t, t_flag, y, dy, work, sy):
         iy = br.iy
         hx = br.hx
         hy = br.hy
-        for i in range(w):
-            work[i] += MinvT[ix, i] * fx + MinvT[iy, i] * fy
-        if hx >= 0:
+        # one sweep per bearing (the housing's reaction with it: the same operations in the same order)
+        if hx >= 0 and hy >= 0:
             for i in range(w):
-                work[i] -= MinvT[hx, i] * fx
-        if hy >= 0:
+                work[i] = ((work[i] + (MinvT[ix, i] * fx + MinvT[iy, i] * fy)) - MinvT[hx, i] * fx) - MinvT[hy, i] * fy
+        else:
             for i in range(w):
-                work[i] -= MinvT[hy, i] * fy
+                work[i] += MinvT[ix, i] * fx + MinvT[iy, i] * fy
+            if hx >= 0:
+                for i in range(w):
+                    work[i] -= MinvT[hx, i] * fx
+            if hy >= 0:
+                for i in range(w):
+                    work[i] -= MinvT[hy, i] * fy
     for i in range(n):
         dy[n + i] = work[i]
 
@@ -829,7 +863,8 @@ def _emit(t0, h, y0, f0, y1, f1, t_flag, k, grid, disp, acc, ytmp, ftmp, sy):
     """Write every output sample of ``grid`` in (t0, t0+h] by cubic Hermite interpolation; returns next k."""
     n = sy.n
     t_out0, dt_out, n_out, out_dofs = grid.t_out0, grid.dt_out, grid.n_out, grid.out_dofs
-    work = np.empty(sy.ABT.shape[1])
+    work = np.empty(sy.ABT.shape[1] + 2)
+    work[sy.ABT.shape[1]] = np.nan  # no t_flag held yet (np.empty: no np.full to compile)
     m = y0.shape[0]
     t1 = t0 + h
     while k < n_out:
@@ -1025,40 +1060,51 @@ FD_REL_STEP = np.finfo(np.float64).eps ** 0.5
 
 
 @njit(cache=True)
-def static_residual(u, M, sy):
-    """M dv/dt at displacement ``u``, velocity 0, t = 0: the static-equilibrium residual [N]."""
+def _static_residual(u, M, sy, J):
+    """M dv/dt at displacement ``u``, velocity 0, t = 0: the static-equilibrium residual [N]; where
+    ``J`` has n rows (n x n; 0 rows: the residual only) also its forward-difference Jacobian into
+    ``J``, with the steps of scipy's ``approx_derivative(method='2-point')``: column j from
+    u + h_j e_j, h_j = FD_REL_STEP sign(u_j) max(1, |u_j|) (sign(0) = +1), divided by the step as
+    represented, (u_j + h_j) - u_j.  One compiled call per Jacobian (n + 1 residuals)."""
     sy = _borrowed_system(sy)
     n = sy.n
     y = np.zeros(2 * n)
     for i in range(n):
         y[i] = u[i]
     dy = np.empty(2 * n)
-    rhs(0.0, 0.0, y, dy, sy)
+    work = np.empty(sy.ABT.shape[1] + 2)
+    work[sy.ABT.shape[1]] = np.nan  # no t_flag held yet (np.empty: no np.full to compile)
     r = np.zeros(n)
-    for i in range(n):
-        a = 0.0
-        for j in range(n):
-            a += M[i, j] * dy[n + j]
-        r[i] = a
+    for col in range(-1, J.shape[0] if J.shape[0] == n else 0):  # -1: at u itself
+        if col >= 0:
+            uj = u[col]
+            sign = 1.0 if uj >= 0.0 else -1.0
+            y[col] = uj + FD_REL_STEP * sign * max(1.0, abs(uj))
+        _rhs(0.0, 0.0, y, dy, work, sy)
+        for i in range(n):
+            a = 0.0
+            for j in range(n):
+                a += M[i, j] * dy[n + j]
+            if col < 0:
+                r[i] = a
+            else:
+                J[i, col] = (a - r[i]) / (y[col] - u[col])
+        if col >= 0:
+            y[col] = u[col]
     return r
 
 
+def static_residual(u, M, sy):
+    """M dv/dt at displacement ``u``, velocity 0, t = 0: the static-equilibrium residual [N]
+    (:func:`_static_residual`)."""
+    return _static_residual(u, M, sy, np.empty((0, sy.n)))
+
+
 def static_jacobian(u, M, sy):
-    """Forward differences of :func:`static_residual`, with the steps of scipy's
-    ``approx_derivative(method='2-point')``: h_j = FD_REL_STEP sign(u_j) max(1, |u_j|).  Plain Python
-    over the compiled residual (the same float64 operations; one compiled kernel less)."""
-    u = np.asarray(u, dtype=np.float64)
-    n = u.shape[0]
-    r0 = static_residual(u, M, sy)
-    J = np.empty((n, n))
-    up = u.copy()
-    for j in range(n):
-        sign = 1.0 if u[j] >= 0.0 else -1.0
-        up[j] = u[j] + FD_REL_STEP * sign * max(1.0, abs(u[j]))
-        dx = up[j] - u[j]
-        r = static_residual(up, M, sy)
-        J[:, j] = (r - r0) / dx
-        up[j] = u[j]
+    """Forward-difference Jacobian of :func:`static_residual` at ``u`` (n x n), the float64
+    operations of scipy's ``approx_derivative(method='2-point')`` (:func:`_static_residual`)."""
+    J = np.empty((sy.n, sy.n))
+    _static_residual(np.asarray(u, dtype=np.float64), M, sy, J)
     return J
 
 
@@ -1098,7 +1144,7 @@ def integrate_rk4(y0, t0, h, n_steps, grid, sy, div_limit=DIV_LIMIT):
     """
     y0, disp, acc = _run_arrays("integrate_rk4", y0, grid, sy)
     scratch = np.empty((10, 2 * sy.n))
-    work = np.empty(sy.ABT.shape[1])
+    work = np.full(sy.ABT.shape[1] + 2, np.nan)
     status, steps = _rk4_steps(y0, float(t0), float(h), int(n_steps), float(div_limit), grid, sy, disp, acc,
                                scratch, work)
     return disp, acc, status, steps
@@ -1195,7 +1241,7 @@ def integrate_dopri(y0, t0, t_end, grid, tol, sy, events=None, emit_mode=EMIT_DE
         raise ValueError(f"{where}: tol.atol must have shape ({2 * sy.n},), got {tol.atol.shape}")
     events = np.zeros(0) if events is None else _floats(where, "events", events, (None,))
     scratch = np.empty((12, 2 * sy.n))
-    work = np.empty(sy.ABT.shape[1])
+    work = np.full(sy.ABT.shape[1] + 2, np.nan)
     need = _bearings_needed(grid.out_dofs, sy)
     status, accepted, rejected = _DOPRI_STEPS[int(emit_mode)](
         y0, float(t0), float(t_end), events, grid, tol, sy, disp, acc, scratch, work, need)
@@ -1342,7 +1388,7 @@ def cache_ready(integrator: str = "dopri", also=()) -> bool:
     call loads it and does not compile."""
     steps = _rk4_steps if integrator == "rk4" else _DOPRI_STEPS[EMIT_DENSE]
     return on_disk((_rhs, _acc_rows, steps, _DOPRI_STEPS[EMIT_DENSE], _table_shaft_phase, rotation_time, _diverged, rhs,
-                    static_residual, *also), or_compiled=True)
+                    _static_residual, *also), or_compiled=True)
 
 
 def on_disk(dispatchers, or_compiled: bool = False) -> bool:
