@@ -79,10 +79,19 @@ def test_bad_input_is_one_line_error(tmp_path, capsys):
 
 
 def test_console_script_help():
+    # the five interpreters start side by side (each spends its time importing), then each is checked
     exe = [sys.executable, "-m", "faultgen"]
-    for cmd in ([], ["frequencies"], ["modes"], ["campbell"], ["simulate"]):
-        r = subprocess.run(exe + cmd + ["--help"], capture_output=True, text=True, timeout=60)
-        assert r.returncode == 0 and "usage" in r.stdout
+    procs = [subprocess.Popen(exe + cmd + ["--help"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for cmd in ([], ["frequencies"], ["modes"], ["campbell"], ["simulate"])]
+    try:
+        for p in procs:
+            stdout, _ = p.communicate(timeout=60)
+            assert p.returncode == 0 and "usage" in stdout
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+                p.wait()
 
 
 def test_import_cwru_cli_and_predict_schema(tmp_path, capsys):
