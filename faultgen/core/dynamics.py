@@ -444,11 +444,10 @@ def _drop_pit(d, kb, a1, c, e):
 
 
 @njit(cache=True)
-def _spot_offset(de, g):
-    """Offset e [m] across the track of ball spot ``de`` from the contact centre in the spin
-    revolution of spot angle ``g`` [rad] (k = floor(g / 2 pi + 1/4)): spot_wander (2 u - 1),
-    u = unit_hash(k, track_seed + 1)."""
-    k = np.int64(math.floor(g / TWO_PI + 0.25))
+def _spot_offset(de, k):
+    """Offset e [m] across the track of ball spot ``de`` from the contact centre in spin revolution
+    ``k`` (counted as for the track gate: k = floor(g / 2 pi + 1/4), g the spot angle [rad]):
+    spot_wander (2 u - 1), u = unit_hash(k, track_seed + 1)."""
     return de.spot_wander * (2.0 * unit_hash(k, de.track_seed + np.int64(1)) - 1.0)
 
 
@@ -616,10 +615,11 @@ def _bearing_force_cage(b, t, t_flag, sf, y, sy, cage):
             elif kind == DEFECT_BALL:
                 if j == de.ball:
                     g = de.angle0 + de.speed * tf
+                    # spin revolution k, counted from a quarter turn before the outer-race contact
+                    k = np.int64(math.floor(g / TWO_PI + 0.25))
                     # the spot is on the rolling track in this spin revolution (off_track = 0: in every one)
-                    if de.off_track == 0.0 or \
-                            unit_hash(np.int64(math.floor(g / TWO_PI + 0.25)), de.track_seed) >= de.off_track:
-                        e = 0.0 if de.spot_wander == 0.0 else _spot_offset(de, g)
+                    if de.off_track == 0.0 or unit_hash(k, de.track_seed) >= de.off_track:
+                        e = 0.0 if de.spot_wander == 0.0 else _spot_offset(de, k)
                         g -= TWO_PI * math.floor(g / TWO_PI)
                         if edge:  # the patch passes the spot's edges, against either race
                             d -= _drop_edge(d, de.edge_b, _edge_s(g, de.span, de.width), de.width, de.cd)
