@@ -87,3 +87,18 @@ def test_compile_beside_leaves_the_output_rows_in_an_empty_cache_for_the_step_lo
     after = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
     assert started.stdout.strip() == "True"
     assert after.stdout.split() == ["False", "False", "False"]
+
+
+def test_every_kernel_takes_the_one_set_of_options():
+    """Every numba dispatcher of faultgen.core is compiled with faultgen.core.jit's options (cached,
+    numpy's error model), so none falls back to numba's per-division zero checks."""
+    from numba.core.caching import FunctionCache
+    from numba.core.registry import CPUDispatcher
+
+    from faultgen.core import dynamics, jit, signals
+    kernels = {f"{m.__name__}.{n}": d for m in (dynamics, signals) for n, d in vars(m).items()
+               if isinstance(d, CPUDispatcher)}
+    assert len(kernels) >= 20
+    for name, d in kernels.items():
+        assert isinstance(d._cache, FunctionCache) == jit.KERNEL["cache"], name
+        assert d.targetoptions.get("error_model") == jit.KERNEL["error_model"], name

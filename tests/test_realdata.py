@@ -203,7 +203,11 @@ def test_write_read_rows_roundtrip(tmp_path):
     write_rows(rows, out)  # overwriting works
     assert sorted(p.name for p in out.parent.iterdir()) == ["real.parquet"]  # no temp files left
     meta = pq.ParquetFile(out).metadata
-    assert meta.row_group(0).column(0).compression == "ZSTD"
+    rg = meta.row_group(0)
+    codecs = {rg.column(i).path_in_schema: rg.column(i).compression for i in range(rg.num_columns)}
+    assert codecs["accel.list.element"] == "ZSTD"  # the signal compressed ...
+    assert codecs["rpm"] == "UNCOMPRESSED"  # ... a scalar plain, with its statistics kept
+    assert rg.column(meta.schema.names.index("rpm")).statistics.has_min_max
     t = pq.read_table(out)
     assert str(t.schema.field("label").type) == "int8"
     assert t.schema.metadata[b"faultgen_schema_version"] == str(SCHEMA_VERSION).encode()

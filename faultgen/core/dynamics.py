@@ -164,6 +164,8 @@ from numba import njit
 from numba.core import cgutils
 from numba.extending import intrinsic
 
+from faultgen.core.jit import INTERNAL as _INTERNAL, KERNEL as _KERNEL
+
 #: Defect kinds (the ``kind`` field of a defect record).
 DEFECT_NONE, DEFECT_OUTER, DEFECT_INNER, DEFECT_BALL = 0, 1, 2, 3
 #: Spall profiles (the ``profile`` field).
@@ -189,10 +191,6 @@ DEFECT_DTYPE = np.dtype([
 ], align=True)
 
 TWO_PI = 2.0 * math.pi
-#: Options of the kernels only other kernels call: cached, without the CPython and C-function
-#: wrappers numba otherwise builds for every dispatcher (compile time, issue 32).  Such a kernel
-#: cannot be called from Python (the tests call the others, e.g. the defect helpers).
-_INTERNAL = dict(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 #: Column padding of ``ABT``/``MinvT`` (doubles): the width of an AVX2 register (n = 12 stays 12,
 #: n = 14 becomes 16; padding to 8 measured the same).
 PAD = 4
@@ -269,7 +267,7 @@ def _borrowed(typingctx, arr):
     return arr(arr), codegen
 
 
-@njit(cache=True, inline='always')
+@njit(**_KERNEL, inline='always')
 def _borrowed_system(sy):
     """``sy`` with every array :func:`_borrowed` (the caller holds ``sy``)."""
     return System(sy.n, _borrowed(sy.ABT), _borrowed(sy.MinvT), _borrowed(sy.a_static), _borrowed(sy.a_cos),
@@ -277,13 +275,13 @@ def _borrowed_system(sy):
                   _borrowed(sy.bco), _borrowed(sy.bso), _borrowed(sy.defects))
 
 
-@njit(cache=True, inline='always')
+@njit(**_KERNEL, inline='always')
 def _borrowed_grid(grid):
     """``grid`` with ``out_dofs`` :func:`_borrowed`."""
     return OutputGrid(grid.t_out0, grid.dt_out, grid.n_out, _borrowed(grid.out_dofs))
 
 
-@njit(cache=True, inline='always')
+@njit(**_KERNEL, inline='always')
 def _borrowed_tolerances(tol):
     """``tol`` with ``atol`` :func:`_borrowed`."""
     return Tolerances(tol.rtol, _borrowed(tol.atol), tol.h_init, tol.h_max, tol.h_min, tol.max_steps, tol.div_limit)
@@ -392,7 +390,7 @@ def make_tolerances(rtol, atol, *, h_init=1e-6, h_max=1e-4, h_min=1e-13, max_ste
     return Tolerances(float(rtol), atol, float(h_init), float(h_max), float(h_min), int(max_steps), float(div_limit))
 
 
-@njit(cache=True, inline='always')
+@njit(**_KERNEL, inline='always')
 def unit_hash(k, seed):
     """A uniform number in [0, 1) fixed by the integers (k, seed): SplitMix64 of
     k + seed * 0x9E3779B97F4A7C15 (mod 2^64), its top 53 bits / 2^53.  Stateless, so the kernels
@@ -408,7 +406,7 @@ def unit_hash(k, seed):
 # inliner re-runs its passes over the whole caller at every inlined call site, and the contact
 # kernel's ~15 sites cost ~7 s of a cold compile (issue 32); they run only while a ball is inside
 # a defect, so the calls cost nothing measurable per simulated second.
-@njit(cache=True)
+@njit(**_KERNEL)
 def _drop_convex_race(r, ri, psi):
     """Drop [m] of a ball (radius r) on the edge of an inner-race spall, its centre psi [rad]
     past the edge: R_i (1 - cos psi) + r - sqrt(r^2 - (R_i sin psi)^2), cancellation-free."""
@@ -417,7 +415,7 @@ def _drop_convex_race(r, ri, psi):
     return 2.0 * ri * math.sin(s) ** 2 + x * x / (r + math.sqrt(max(r * r - x * x, 0.0)))
 
 
-@njit(cache=True)
+@njit(**_KERNEL)
 def _drop_ball_spot(r, rr, psi, sign):
     """Approach [m] of a race (radius rr; sign +1 convex inner, -1 concave outer) into a spot on
     the ball, the spot's edge psi [rad] from the contact normal:
@@ -427,7 +425,7 @@ def _drop_ball_spot(r, rr, psi, sign):
     return 2.0 * r * math.sin(s) ** 2 + sign * x * x / (rr + math.sqrt(max(rr * rr - x * x, 0.0)))
 
 
-@njit(cache=True)
+@njit(**_KERNEL)
 def _drop_pit(d, kb, a1, c, e):
     """Equivalent drop [m] of a pit whose half-chord across the rolling track is ``c`` [m] under
     a contact of deflection ``d`` > 0 (k_b d^1.5 = Q; transverse semi-axis a = a1 Q^(1/3)), the pit's
@@ -447,7 +445,7 @@ def _drop_pit(d, kb, a1, c, e):
     return d * (1.0 - (1.0 - f) ** (2.0 / 3.0))
 
 
-@njit(cache=True)
+@njit(**_KERNEL)
 def _drop_pit_elastic(d, kb, a1, c, k2, k3, k4):
     """Equivalent drop [m] of a race pit of half-chord ``c`` [m] centred on a contact of deflection
     ``d`` > 0 (a = a1 (k_b d^1.5)^(1/3)) on an elastic half-space: the ball loses the share
@@ -463,7 +461,7 @@ def _drop_pit_elastic(d, kb, a1, c, k2, k3, k4):
     return d * (1.0 - (1.0 - f) ** (2.0 / 3.0))
 
 
-@njit(cache=True)
+@njit(**_KERNEL)
 def _race_pit_drop(d, kb, de, frac, geometric):
     """Drop [m] of race pit ``de`` at the fraction ``frac`` of its span under a contact of deflection
     ``d`` > 0: the Hertz band share (:func:`_drop_pit`) or, where ``de.pit_el2`` is set, the elastic
@@ -474,7 +472,7 @@ def _race_pit_drop(d, kb, de, frac, geometric):
     return _drop_pit(d, kb, de.pit_a1, pc, de.pit_offset)
 
 
-@njit(cache=True)
+@njit(**_KERNEL)
 def _spot_offset(de, k):
     """Offset e [m] across the track of ball spot ``de`` from the contact centre in spin revolution
     ``k`` (counted as for the track gate: k = floor(g / 2 pi + 1/4), g the spot angle [rad]):
@@ -482,7 +480,7 @@ def _spot_offset(de, k):
     return de.spot_wander * (2.0 * unit_hash(k, de.track_seed + np.int64(1)) - 1.0)
 
 
-@njit(cache=True)
+@njit(**_KERNEL)
 def _drop_edge(d, eb, s, w, cd):
     """Deflection loss [m] of a ball whose contact (deflection ``d`` > 0, half-length along the track
     b = eb d^(1/2)) is centred ``s`` [m] past the leading edge of a groove of width ``w`` [m]: the
@@ -499,7 +497,7 @@ def _drop_edge(d, eb, s, w, cd):
     return min(cd, d * (1.0 - (1.0 - f) ** (2.0 / 3.0)))
 
 
-@njit(cache=True)
+@njit(**_KERNEL)
 def _edge_s(ph, span, w):
     """Signed distance [m] of a contact centre past a spall's leading edge along the damaged
     surface, from its angle ``ph`` in [0, 2 pi) past that edge (span ``span`` = width ``w``)."""
@@ -508,7 +506,7 @@ def _edge_s(ph, span, w):
     return ph / span * w
 
 
-@njit(cache=True)
+@njit(**_KERNEL)
 def _pit_chord(w, frac, geometric):
     """Half-chord [m] across the track of a circular pit of diameter ``w`` at the contact centre,
     which is ``frac`` (0..1) of the way over the pit (rectangular profile: the centre chord w / 2)."""
@@ -518,7 +516,7 @@ def _pit_chord(w, frac, geometric):
     return math.sqrt(max(0.25 * w * w - o * o, 0.0))
 
 
-@njit(cache=True, inline='always')
+@njit(**_KERNEL, inline='always')
 def bearing_force(b, t, t_flag, sf, y, sy):
     """Contact force (F_x, F_y) [N] on the inner ring of bearing ``b`` of system ``sy`` (eqs. 4–10).
 
@@ -532,7 +530,7 @@ def bearing_force(b, t, t_flag, sf, y, sy):
     return _bearing_force_cage(b, t, t_flag, sf, y, sy, _cage(sy.bearings[b], t, t_flag))
 
 
-@njit(cache=True, inline='always')
+@njit(**_KERNEL, inline='always')
 def _cage(br, t, t_flag):
     """Cage state of bearing record ``br`` at rotation times t / t_flag: (theta_c, theta_flag,
     ball angular speed, cos theta_c, sin theta_c)."""
@@ -551,14 +549,14 @@ def _cage(br, t, t_flag):
     return theta_c, theta_flag, wcv, math.cos(theta_c), math.sin(theta_c)
 
 
-@njit(cache=True, inline='always')
+@njit(**_KERNEL, inline='always')
 def _same_cage(a, b):
     """Bearing records ``a`` and ``b`` have the same cage motion (then :func:`_cage` is computed once)."""
     return a.theta0 == b.theta0 and a.omega_c == b.omega_c and a.cage_mod == b.cage_mod \
         and a.cage_mod_phase == b.cage_mod_phase
 
 
-@njit(cache=True, inline='always')
+@njit(**_KERNEL, inline='always')
 def _bearing_force_cage(b, t, t_flag, sf, y, sy, cage):
     """:func:`bearing_force` with the cage state ``cage`` of :func:`_cage` given."""
     theta_c, theta_flag, wcv, cc, sc = cage
@@ -691,7 +689,7 @@ def _bearing_force_cage(b, t, t_flag, sf, y, sy, cage):
     return fx, fy
 
 
-@njit(cache=True, inline='always')
+@njit(**_KERNEL, inline='always')
 def _table_phase(t, fm):
     """(phi(t), phi'(t)) of a piecewise-linear speed table packed in ``fm`` (``fm[0] = -1``):
     ``[-1, K, 0, t (K), s (K), k (K), phi (K)]``, knot times t, speed factors s, slopes
@@ -717,7 +715,7 @@ def _table_phase(t, fm):
     return fm[3 + 3 * K + lo] + d * (s + 0.5 * k * d), s + k * d
 
 
-@njit(cache=True, inline='always')
+@njit(**_KERNEL, inline='always')
 def _sine_phase(t, fm):
     """(phi(t), phi'(t)) of the sinusoidal fluctuation ``fm = (a, w_m, psi)``, a > 0 (:func:`rotation_time`)."""
     a = fm[0]
@@ -725,7 +723,7 @@ def _sine_phase(t, fm):
     return t + a / fm[1] * math.sin(arg), 1.0 + a * math.cos(arg)
 
 
-@njit(cache=True)  # called (by _table_shaft_phase, and from Python), not inlined: compile time
+@njit(**_KERNEL)  # called (by _table_shaft_phase, and from Python), not inlined: compile time
 def rotation_time(t, fm):
     """Shaft-speed fluctuation: rotation angle = Omega phi(t), speed = Omega phi'(t), with
     phi(t) = t + (a / w_m) sin(w_m t + psi), fm = (a, w_m [rad/s], psi).  Returns (phi, phi').
@@ -738,7 +736,7 @@ def rotation_time(t, fm):
     return _sine_phase(t, fm)
 
 
-@njit(cache=True, inline='always')
+@njit(**_KERNEL, inline='always')
 def _shaft_phase(t, t_flag, omega, fm):
     """Rotation times, speed factor and imbalance forcing at ``t``: ``(phi(t), phi'(t), phi(t_flag),
     c, s)`` with ``(c, s) = phi'^2 (cos, sin)(Omega phi)`` (imbalance force ~ Omega(t)^2); steady
@@ -763,7 +761,7 @@ def _table_shaft_phase(t, t_flag, omega, fm):
     return ph, sf, rotation_time(t_flag, fm)[0], amp * math.cos(omega * ph), amp * math.sin(omega * ph)
 
 
-@njit(cache=True, inline='always')
+@njit(**_KERNEL, inline='always')
 def rhs(t, t_flag, y, dy, sy):
     """Right-hand side dy/dt of eq. 1 with the bearing forces of system ``sy``; writes into ``dy``."""
     work = np.empty(sy.ABT.shape[1] + 2)
@@ -855,7 +853,7 @@ def _rhs(t, t_flag, y, dy, work, sy):
         dy[n + i] = work[i]
 
 
-@njit(cache=True)
+@njit(**_KERNEL)
 def rhs_unpadded(t, t_flag, y, dy, sy):
     """:func:`rhs` with the linear part swept over the n columns straight into ``dy`` (the form before
     the padded accumulator of :func:`_rhs`): the reference the tests compare :func:`rhs` with, bit
@@ -936,19 +934,19 @@ _P7 = (0.0, 40617522.0 / 29380423.0, -110615467.0 / 29380423.0, 69997945.0 / 293
 EMIT_DENSE, EMIT_HERMITE_RHS, EMIT_DENSE_DERIVATIVE = 0, 1, 2
 
 
-@njit(cache=True, inline='always')
+@njit(**_KERNEL, inline='always')
 def _dense_w(th, p):
     """sum_j p[j] th^(j+1) (weight of one stage in the continuous extension)."""
     return th * (p[0] + th * (p[1] + th * (p[2] + th * p[3])))
 
 
-@njit(cache=True, inline='always')
+@njit(**_KERNEL, inline='always')
 def _dense_dw(th, p):
     """d/dth of :func:`_dense_w`."""
     return p[0] + th * (2.0 * p[1] + th * (3.0 * p[2] + th * 4.0 * p[3]))
 
 
-@njit(cache=True, inline='always')
+@njit(**_KERNEL, inline='always')
 def _dense_weights(th):
     """Weights of stages 1, 3, 4, 5, 6, 7 in the continuous extension at fraction ``th`` of the step
     (:func:`_dense_w`; the state is y0 + h sum_j w_j k_j)."""
@@ -956,7 +954,7 @@ def _dense_weights(th):
             _dense_w(th, _P7))
 
 
-@njit(cache=True, inline='always')
+@njit(**_KERNEL, inline='always')
 def _sample_fraction(k, t0, h, t_out0, dt_out):
     """Fraction of the step (t0, t0+h] at output sample k (clamped at 0), or -1.0 when sample k lies
     past the step's end."""
@@ -1049,7 +1047,7 @@ def _bearings_needed(out_dofs, sy):
     return need
 
 
-@njit(cache=True)
+@njit(**_KERNEL)
 def _acc_rows_test(t, t_flag, y, out_dofs, sy, need):
     acc = np.zeros((out_dofs.shape[0], 1))
     _acc_rows(t, t_flag, y, out_dofs, acc, 0, sy, need)
@@ -1061,7 +1059,7 @@ def acc_rows(t, t_flag, y, out_dofs, sy):
     return _acc_rows_test(t, t_flag, y, out_dofs, sy, _bearings_needed(out_dofs, sy))
 
 
-@njit(cache=True, inline='always')  # inlined into the step loop: a call per step measured 18 % of the core
+@njit(**_KERNEL, inline='always')  # inlined into the step loop: a call per step measured 18 % of the core
 def _emit_dense_rhs(t0, h, y0, k1, k3, k4, k5, k6, k7, t_flag, k, grid, disp, acc, ytmp, need, sy):
     """Write every output sample of ``grid`` in (t0, t0+h]: state from the continuous extension,
     acceleration from :func:`_acc_rows` at that state; returns next k."""
@@ -1088,7 +1086,7 @@ def _emit_dense_rhs(t0, h, y0, k1, k3, k4, k5, k6, k7, t_flag, k, grid, disp, ac
 FD_REL_STEP = np.finfo(np.float64).eps ** 0.5
 
 
-@njit(cache=True)
+@njit(**_KERNEL)
 def _static_residual(u, M, sy, J):
     """M dv/dt at displacement ``u``, velocity 0, t = 0: the static-equilibrium residual [N]; where
     ``J`` has n rows (n x n; 0 rows: the residual only) also its forward-difference Jacobian into
@@ -1179,7 +1177,7 @@ def integrate_rk4(y0, t0, h, n_steps, grid, sy, div_limit=DIV_LIMIT):
     return disp, acc, status, steps
 
 
-@njit(cache=True)
+@njit(**_KERNEL)
 def _rk4_steps(y0, t0, h, n_steps, div_limit, grid, sy, disp, acc, scratch, work):
     """The step loop of :func:`integrate_rk4` on :func:`_borrowed` arrays; returns (status, steps)."""
     sy = _borrowed_system(sy)
@@ -1284,7 +1282,7 @@ def _dopri_stepper(emit_mode):
     modes' branches before typing, so a mode compiles and links only its own output path (the
     cache keys each on the closure's value)."""
 
-    @njit(cache=True)
+    @njit(**_KERNEL)
     def _dopri_steps(y0, t0, t_end, events, grid, tol, sy, disp, acc, scratch, work, need):
         """The step loop of :func:`integrate_dopri`, which allocates its output and scratch arrays and
         holds them: here every array is :func:`_borrowed`.  Returns (status, accepted, rejected)."""

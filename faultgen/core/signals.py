@@ -19,8 +19,10 @@ import math
 import numpy as np
 from numba import njit
 
+from faultgen.core.jit import KERNEL
 
-@njit(cache=True)
+
+@njit(**KERNEL)
 def add_sine_tables(out, amps, outer_re, outer_im, inner_re, inner_im):
     """``out[B b + j] += amps[i] * Im(outer[i, b] * inner[i, j])`` for every component i in turn
     (B = ``inner_re.shape[1]``, samples past ``out.size`` dropped): with ``outer[i, b] =
@@ -42,7 +44,7 @@ def add_sine_tables(out, amps, outer_re, outer_im, inner_re, inner_im):
     return out
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def _tdf2(b, a, x):
     """y[k] of a[0] y[k] = sum_i b[i] x[k-i] - sum_{i>0} a[i] y[k-i] with a[0] = 1 and
     len(a) = len(b) >= 2, zero initial state, in the transposed direct form II:
@@ -77,7 +79,7 @@ def lfilter(b, a, x) -> np.ndarray:
     return _tdf2(bb, aa, x)
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def _polyphase(x, h_phases, up, down, first, n_out, line):
     """Outputs first .. first + n_out - 1 of upsampling ``x`` by ``up`` (zero insertion), filtering
     by h and keeping every ``down``-th sample, with x extended beyond both ends along the line

@@ -20,9 +20,24 @@ import pyarrow.parquet as pq
 from faultgen.errors import FaultgenError
 from faultgen.io import schema
 
-#: zstd, one recording per row group: random access to a recording decodes only that recording.
+#: One recording per row group: random access to a recording decodes only that recording.  The
+#: signal columns (lists) are dictionary-encoded and zstd-compressed (the ADC's levels repeat); the
+#: scalar columns, one value per column chunk, are stored plain and uncompressed, with statistics
+#: (a dictionary page and a zstd frame per value cost half a shard's write time and add bytes).
 COMPRESSION = "zstd"
 ROW_GROUP_SIZE = 1
+
+
+def write_options(schema_: pa.Schema) -> dict:
+    """``pq.write_table`` keywords for a table of ``schema_``: compression and dictionary encoding
+    per column (see :data:`COMPRESSION`), keyed by Parquet leaf path (a list column's values are
+    ``NAME.list.element`` in the compliant nested layout pyarrow writes)."""
+    def is_list(t):
+        return pa.types.is_list(t) or pa.types.is_large_list(t) or pa.types.is_fixed_size_list(t)
+    paths = {f.name: f"{f.name}.list.element" if is_list(f.type) else f.name for f in schema_}
+    lists = [paths[f.name] for f in schema_ if is_list(f.type)]
+    return {"compression": {p: COMPRESSION if p in lists else "none" for p in paths.values()},
+            "use_dictionary": lists}
 
 
 def _umask() -> int:
@@ -128,9 +143,9 @@ def _unlink(p):
 
 
 def write_table_atomic(table: pa.Table, path, row_group_size: int = ROW_GROUP_SIZE) -> Path:
-    """Write ``table`` to ``path`` (zstd, ``row_group_size`` rows per group) atomically."""
-    return atomic_write(path, lambda tmp: pq.write_table(table, tmp, compression=COMPRESSION,
-                                                         row_group_size=row_group_size))
+    """Write ``table`` to ``path`` (:func:`write_options`, ``row_group_size`` rows per group) atomically."""
+    return atomic_write(path, lambda tmp: pq.write_table(table, tmp, row_group_size=row_group_size,
+                                                         **write_options(table.schema)))
 
 
 def write_json_atomic(path, obj) -> Path:
