@@ -37,7 +37,9 @@ frequencies in Hz, as the dataset rows carry them), then the window's samples at
 """
 from __future__ import annotations
 
+import hashlib
 import math
+from collections import OrderedDict
 
 import numpy as np
 from sklearn.base import BaseEstimator, ClassifierMixin
@@ -65,14 +67,45 @@ def pack(X, rpm, freqs_hz) -> np.ndarray:
     return np.hstack([meta, X])
 
 
+#: Family scores already computed in this process, by window and settings (:func:`family_scores`):
+#: the expert features of the feature models, the trained envelope diagnoser and the untrained
+#: expert read the same windows with the same settings.  Least recently used first; at most
+#: :data:`SCORE_MEMO_SIZE` entries (a few hundred bytes each).
+_SCORE_MEMO: OrderedDict = OrderedDict()
+SCORE_MEMO_SIZE = 1 << 16
+
+
+def clear_score_memo() -> None:
+    """Forget every remembered family score (e.g. before timing inference)."""
+    _SCORE_MEMO.clear()
+
+
 def family_scores(x, fs: float, freqs: dict, families, n_harmonics: int = 3, tol: float = 0.02,
                   nlevel: int | None = None) -> dict:
     """Family score of one signal ``x`` (see module doc); ``freqs`` maps :data:`FREQ_COLUMNS` to
-    values (rpm in rev/min, the rest in Hz).  Returns ``{family: score}``."""
+    values (rpm in rev/min, the rest in Hz).  Returns ``{family: score}``.  Remembered per window
+    (its float64 samples' BLAKE2 digest) and settings, so a second call with the same input
+    returns the first call's scores without computing them (:data:`_SCORE_MEMO`)."""
+    x = np.asarray(x, dtype=np.float64).ravel()
+    key = (hashlib.blake2b(np.ascontiguousarray(x).view(np.uint8), digest_size=16).digest(), x.size,
+           float(fs), tuple((c, float(freqs[c])) for c in FREQ_COLUMNS if c in freqs), tuple(sorted(families)),
+           int(n_harmonics), float(tol), None if nlevel is None else int(nlevel))
+    hit = _SCORE_MEMO.get(key)  # the scores depend on the set of families (the band's width), not their order
+    if hit is not None:
+        _SCORE_MEMO.move_to_end(key)
+        return {f: hit[f] for f in families}
+    out = _family_scores(x, fs, freqs, families, n_harmonics, tol, nlevel)
+    _SCORE_MEMO[key] = dict(out)
+    if len(_SCORE_MEMO) > SCORE_MEMO_SIZE:
+        _SCORE_MEMO.popitem(last=False)
+    return out
+
+
+def _family_scores(x, fs: float, freqs: dict, families, n_harmonics: int, tol: float, nlevel) -> dict:
+    """:func:`family_scores`, computed (``x`` float64, 1-D)."""
     from faultgen.analysis.features import envelope_spectrum, peak_near
     from faultgen.analysis.kurtogram import auto_nlevel, fast_kurtogram
 
-    x = np.asarray(x, dtype=np.float64).ravel()
     fr = freqs["rpm"] / 60.0
     fund = {f: FAMILIES[f][1] * freqs[FAMILIES[f][0]] for f in families}
     f_max = max(fund.values())
@@ -85,9 +118,11 @@ def family_scores(x, fs: float, freqs: dict, families, n_harmonics: int = 3, tol
     _, fc, bw = fast_kurtogram(x, fs, nlev, min_bandwidth_hz=min_bw)
     f, ses = envelope_spectrum(x, fs, band=(fc - bw / 2, fc + bw / 2), squared=True)
 
-    def peak(t):
-        return float(peak_near(f, ses, t, tol)[0])
+    def peaks(targets):  # the SES maximum near each target [Hz], in one call
+        t = np.asarray(targets, dtype=float)
+        return peak_near(f, np.broadcast_to(ses, (t.size, ses.shape[1])), t, tol)
 
+    ks = np.arange(1, n_harmonics + 1)
     out = {}
     for fam in families:
         F = fund[fam]
@@ -96,13 +131,14 @@ def family_scores(x, fs: float, freqs: dict, families, n_harmonics: int = 3, tol
         if not bg > 0:
             out[fam] = float("nan")
             continue
-        main = np.mean([peak(k * F) / bg for k in range(1, n_harmonics + 1)])
+        main = np.mean(peaks([k * F for k in ks.tolist()]) / bg)
         side_col = FAMILIES[fam][2]
         if side_col is None:
             out[fam] = float(main)
             continue
         S = fr if side_col == "shaft" else freqs[side_col]
-        side = np.mean([(peak(k * F - S) + peak(k * F + S)) / (2 * bg) for k in range(1, n_harmonics + 1)])
+        below, above = peaks([k * F - S for k in ks.tolist()]), peaks([k * F + S for k in ks.tolist()])
+        side = np.mean((below + above) / (2 * bg))
         out[fam] = float(math.sqrt(max(main, 0.0) * max(side, 0.0)))
     return out
 

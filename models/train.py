@@ -118,6 +118,9 @@ def _check_disjoint(batches: dict):
 
 def _timed_predict(model, windows) -> tuple[np.ndarray, float]:
     windows.cache.clear()  # honest timing: the features are part of inference
+    from .diagnoser import clear_score_memo
+
+    clear_score_memo()
     t0 = time.perf_counter()
     p = model.predict_proba(windows)
     dt = time.perf_counter() - t0

@@ -122,6 +122,37 @@ def test_peak_near_tolerance():
     assert out[0] == 7.0 and out[1] == 0.0
 
 
+def test_peak_near_equals_the_masked_maximum():
+    """peak_near (each row's bins sliced) against the definition: the maximum of the spectrum over
+    the bins with lo <= index < hi, NaN where none or where it is not finite; targets inside, at
+    the edges of and outside the grid, NaN / inf in the spectrum, one target or one per row."""
+    rng = np.random.default_rng(5)
+    f = np.arange(0, 200.0, 0.25)
+    s = rng.random((40, f.size))
+    s[3, 100:400] = np.nan
+    s[4, 200] = np.inf
+    targets = np.concatenate([rng.uniform(-10, 220, 34), [0.0, 199.75, 250.0, -5.0, np.nan, 50.0]])
+
+    def reference(spec, t, tol=0.02, min_bins=2):
+        df = f[1] - f[0]
+        half = np.maximum(np.abs(t) * tol, min_bins * df)
+        with np.errstate(invalid="ignore"):
+            lo = np.clip(np.floor((t - half) / df).astype(int), 0, f.size)
+            hi = np.clip(np.ceil((t + half) / df).astype(int) + 1, 0, f.size)
+        idx = np.arange(f.size)
+        mask = (idx[None, :] >= lo[:, None]) & (idx[None, :] < hi[:, None])
+        out = np.where(mask, spec, -np.inf).max(axis=1)
+        return np.where(np.isfinite(out), out, np.nan)
+
+    with np.errstate(invalid="ignore"):
+        got = peak_near(f, s, targets)
+    np.testing.assert_array_equal(got, reference(s, targets))
+    assert np.isnan(got[36]) and np.isnan(got[38])  # 250 Hz is off the grid; a NaN target finds nothing
+    assert np.isfinite(got[:3]).all()
+    one = peak_near(f, s[:1], 70.0)
+    np.testing.assert_array_equal(one, reference(s[:1], np.array([70.0])))
+
+
 # -- order harmonics / feature matrix ---------------------------------------------------------------
 def test_order_harmonics_detects_bpfo_impulse_train():
     fault = window_signal(impulse_train(dur=2.0), 6000, 6000)

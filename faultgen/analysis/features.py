@@ -147,6 +147,17 @@ def _butter_sos(order: int, edges: tuple, btype: str, fs: float) -> np.ndarray:
     return sos
 
 
+@functools.lru_cache(maxsize=64)
+def _symmetric_window(window: str, n: int) -> np.ndarray:
+    """``scipy.signal.get_window(window, n, fftbins=False)``, computed once per (window, n)
+    (read-only: shared between calls)."""
+    from scipy import signal as _sig
+
+    w = _sig.get_window(window, n, fftbins=False)
+    w.setflags(write=False)
+    return w
+
+
 def envelope_spectrum(windows, fs: float, band=None, squared: bool = True, window: str | None = "hann"):
     """Envelope spectrum of each window via the Hilbert transform.
 
@@ -168,10 +179,7 @@ def envelope_spectrum(windows, fs: float, band=None, squared: bool = True, windo
         env = env * env
     env = env - env.mean(axis=1, keepdims=True)
     n = env.shape[1]
-    if window is None:
-        taper = np.ones(n)
-    else:
-        taper = _sig.get_window(window, n, fftbins=False)
+    taper = np.ones(n) if window is None else _symmetric_window(window, n)
     spec = np.abs(np.fft.rfft(env * taper, axis=1)) * (2.0 / taper.sum())
     spec[:, 0] /= 2.0
     return np.fft.rfftfreq(n, 1.0 / fs), spec
@@ -188,11 +196,13 @@ def peak_near(freqs, spec, targets, tol: float = 0.02, min_bins: int = 2) -> np.
     df = freqs[1] - freqs[0]
     t = np.broadcast_to(np.asarray(targets, dtype=float), (n,))
     half = np.maximum(np.abs(t) * tol, min_bins * df)
-    lo = np.clip(np.floor((t - half) / df).astype(int), 0, nf)
-    hi = np.clip(np.ceil((t + half) / df).astype(int) + 1, 0, nf)
-    idx = np.arange(nf)
-    mask = (idx[None, :] >= lo[:, None]) & (idx[None, :] < hi[:, None])
-    out = np.where(mask, spec, -np.inf).max(axis=1)
+    # bins [lo, hi) of each row, clipped to the grid (np.minimum/maximum: np.clip costs more on short arrays)
+    lo = np.minimum(np.maximum(np.floor((t - half) / df).astype(int), 0), nf)
+    hi = np.minimum(np.maximum(np.ceil((t + half) / df).astype(int) + 1, 0), nf)
+    out = np.full(n, np.nan)
+    for i, (a, b) in enumerate(zip(lo.tolist(), hi.tolist())):  # each row's few bins, no mask over all
+        if b > a:
+            out[i] = spec[i, a:b].max()
     return np.where(np.isfinite(out), out, np.nan)
 
 
