@@ -68,6 +68,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_generate.py --baseline f28fa24 --e2e 40 --scaling 0 --recordings 0 --jobs 1
 	$(PY) benchmarks/output_change.py
 	$(PY) benchmarks/bench_analysis.py
+	$(PY) benchmarks/bench_diagnoser.py
 	$(PY) benchmarks/cwru_counterpart.py
 	$(PY) benchmarks/cwru_housing_modes.py
 	$(PY) benchmarks/bench_ramp.py
