@@ -378,3 +378,38 @@ def test_bandpass_equals_scipy_design_every_call(band):
     expected = signal.sosfiltfilt(sos, x, axis=-1)
     for _ in range(2):
         np.testing.assert_array_equal(bandpass(x, fs, band), expected)
+
+
+def test_band_grouped_inputs_equal_window_by_window(monkeypatch):
+    """The envelope inputs filter the windows of one kurtogram band together (in blocks): every row
+    is the one its window gives alone, for blocks smaller and larger than the stack."""
+    from scipy.signal import lfilter
+
+    from faultgen.analysis import features as ft
+
+    rng = np.random.default_rng(9)
+    n, fs = 23, 12000.0
+    W = rng.standard_normal((n, 4096))
+    for i in range(0, n, 2):  # impulses ringing at different resonances: the bands differ
+        imp = np.zeros(4096)
+        imp[:: 60 + 7 * i] = 6.0
+        f0 = (1000.0 + 350.0 * i) / fs
+        W[i] += lfilter([1.0], [1.0, -2 * 0.99 * np.cos(2 * np.pi * f0), 0.99 ** 2], imp)
+    rpm = rng.uniform(1200.0, 1800.0, n)
+    orders = np.tile([3.58, 5.42, 2.36, 0.40], (n, 1))
+    alone = {
+        "band_limited": np.vstack([ft.band_limited_windows(W[i], fs, rpm[i], 12.0) for i in range(n)]),
+        "order": np.vstack([ft.order_envelope_spectrum(W[i], fs, rpm[i]) for i in range(n)]),
+        "family": np.vstack([ft.family_envelope_spectrum(W[i], fs, rpm[i], orders[i]) for i in range(n)]),
+        "family_full": np.vstack([ft.family_envelope_spectrum(W[i], fs, rpm[i], orders[i], band="full")
+                                  for i in range(n)]),
+    }
+    bands = {ft.kurtogram_band(W[i], fs, 12.0 * rpm[i] / 60.0) for i in range(n)}
+    assert len(bands) >= 3  # the grouping has something to group
+    for block in (4, 256):
+        monkeypatch.setattr(ft, "BAND_BLOCK", block)
+        np.testing.assert_array_equal(ft.band_limited_windows(W, fs, rpm, 12.0), alone["band_limited"])
+        np.testing.assert_array_equal(ft.order_envelope_spectrum(W, fs, rpm), alone["order"])
+        np.testing.assert_array_equal(ft.family_envelope_spectrum(W, fs, rpm, orders), alone["family"])
+        np.testing.assert_array_equal(ft.family_envelope_spectrum(W, fs, rpm, orders, band="full"),
+                                      alone["family_full"])

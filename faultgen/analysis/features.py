@@ -333,6 +333,24 @@ def kurtogram_band(x, fs: float, min_bandwidth_hz: float):
     return (lo, hi) if (lo > 0 or hi < 0.99 * fs / 2) else None
 
 
+#: Windows per block of :func:`_band_groups` (bounds the memory of the grouped spectra).
+BAND_BLOCK = 256
+
+
+def _band_groups(w, fs: float, min_bandwidth_hz, band: str = "kurtogram"):
+    """Per block of :data:`BAND_BLOCK` windows of ``w`` [n, length]: ``(band, rows)`` pairs, the
+    rows (indices into ``w``) whose :func:`kurtogram_band` among bands at least
+    ``min_bandwidth_hz[i]`` wide is ``band`` (None: the whole band; ``band="full"``: None for all).
+    Filtering a group in one call gives each row the numbers it gets alone (the filters and
+    transforms work row by row), with one filter design and set-up per group."""
+    for start in range(0, w.shape[0], BAND_BLOCK):
+        groups: dict = {}
+        for i in range(start, min(start + BAND_BLOCK, w.shape[0])):
+            b = kurtogram_band(w[i], fs, min_bandwidth_hz[i]) if band == "kurtogram" else None
+            groups.setdefault(b, []).append(i)
+        yield from ((b, np.asarray(rows)) for b, rows in groups.items())
+
+
 def band_limited_windows(windows, fs: float, rpm, top_order: float) -> np.ndarray:
     """Each window band-passed to its own :func:`kurtogram_band`, among bands at least
     ``top_order`` shaft orders wide (so the envelope keeps every line up to that order).
@@ -345,9 +363,8 @@ def band_limited_windows(windows, fs: float, rpm, top_order: float) -> np.ndarra
     if np.any(~(top > 0)):
         raise ParameterError("top_order", top_order, "must be positive for every window")
     out = np.empty_like(w)
-    for i in range(w.shape[0]):
-        b = kurtogram_band(w[i], fs, top[i] * fr[i])
-        out[i] = w[i] if b is None else bandpass(w[i][None, :], fs, b)[0]
+    for b, rows in _band_groups(w, fs, top * fr):
+        out[rows] = w[rows] if b is None else bandpass(w[rows], fs, b)
     return out
 
 
@@ -430,18 +447,17 @@ def order_envelope_spectrum(windows, fs: float, rpm, n_bins: int = ORDER_BINS, s
     orders = np.arange(int(n_bins)) * float(step)
     top = orders[-1] + step
     out = np.empty((n, int(n_bins)), dtype=np.float32)
-    for i in range(n):
-        x = w[i]
-        b = kurtogram_band(x, fs, top * fr[i]) if band == "kurtogram" else None
-        freqs, spec = envelope_spectrum(x, fs, band=b)
-        o = freqs / fr[i]
-        ref = (o >= 0.5) & (o <= orders[-1])
-        bg = float(np.median(spec[0, ref])) if ref.any() else 0.0
-        if not bg > 0:
-            out[i] = 0.0
-            continue
-        v = np.interp(orders, o, spec[0], right=bg)
-        out[i] = np.log10(np.maximum(v, 1e-6 * bg) / bg)
+    for b, rows in _band_groups(w, fs, top * fr, band):
+        freqs, specs = envelope_spectrum(w[rows], fs, band=b)
+        for i, spec in zip(rows.tolist(), specs):
+            o = freqs / fr[i]
+            ref = (o >= 0.5) & (o <= orders[-1])
+            bg = float(np.median(spec[ref])) if ref.any() else 0.0
+            if not bg > 0:
+                out[i] = 0.0
+                continue
+            v = np.interp(orders, o, spec, right=bg)
+            out[i] = np.log10(np.maximum(v, 1e-6 * bg) / bg)
     return out
 
 
@@ -485,18 +501,18 @@ def family_envelope_spectrum(windows, fs: float, rpm, orders, n_bins: int = FAMI
     u = np.arange(int(n_bins)) * (float(top) / int(n_bins))
     nb = int(n_bins)
     out = np.zeros((n, len(FAMILY_CHANNELS) * nb), dtype=np.float32)
-    for i in range(n):
-        fmax = float(top) * float(np.nanmax(rates[i]))
-        b = kurtogram_band(w[i], fs, fmax) if band == "kurtogram" else None
-        freqs, spec = envelope_spectrum(w[i], fs, band=b)
-        ref = (freqs >= 0.5 * fr[i]) & (freqs <= fmax)
-        bg = float(np.median(spec[0, ref])) if ref.any() else 0.0
-        if not bg > 0:
-            continue
-        for c in range(len(FAMILY_CHANNELS)):
-            if np.isfinite(rates[i, c]):
-                v = np.interp(u * rates[i, c], freqs, spec[0], right=bg)
-                out[i, c * nb:(c + 1) * nb] = np.log10(np.maximum(v, 1e-6 * bg) / bg)
+    fmax = float(top) * np.nanmax(rates, axis=1)
+    for b, rows in _band_groups(w, fs, fmax, band):
+        freqs, specs = envelope_spectrum(w[rows], fs, band=b)
+        for i, spec in zip(rows.tolist(), specs):
+            ref = (freqs >= 0.5 * fr[i]) & (freqs <= fmax[i])
+            bg = float(np.median(spec[ref])) if ref.any() else 0.0
+            if not bg > 0:
+                continue
+            for c in range(len(FAMILY_CHANNELS)):
+                if np.isfinite(rates[i, c]):
+                    v = np.interp(u * rates[i, c], freqs, spec, right=bg)
+                    out[i, c * nb:(c + 1) * nb] = np.log10(np.maximum(v, 1e-6 * bg) / bg)
     return out
 
 
