@@ -9,7 +9,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.optimize as sopt
 
 from faultgen import core
 from faultgen.core.signals import resample_poly
@@ -442,8 +441,8 @@ def static_equilibrium(sysa: SystemArrays) -> np.ndarray:
     def jac(u):
         return core.static_jacobian(u, M, system)
 
-    try:
-        return newton(fun, u_guess, scale=1e-6, jac=jac)
+    try:  # Newton only: where it fails from the guess, the relaxation below is about as cheap as a trust region
+        return newton(fun, u_guess, scale=1e-6, jac=jac, fallback=False)
     except SimulationError:
         pass
     # Dynamic relaxation: the non-rotating rotor with heavy damping settles onto its static
@@ -485,20 +484,75 @@ def relax(sysa: SystemArrays, u_guess, k_guess, t_relax=0.3, zeta=0.7):
     return disp[:, 0].copy()
 
 
-def newton(fun, x0, scale, tol=1e-14, accept=None, jac="2-point"):
-    """Solve fun(x) = 0 by a trust-region least-squares solve (scipy least_squares, trf), x of typical size ``scale``.
+def newton(fun, x0, scale, tol=1e-14, accept=None, jac="2-point", fallback=True):
+    """Solve fun(x) = 0, x of typical size ``scale``: Newton's method (:func:`_newton_steps`) when
+    ``jac`` is a callable; else, or where Newton does not converge, a trust-region least-squares
+    solve (scipy ``least_squares``, trf; ``scipy.optimize`` is imported only then), unless
+    ``fallback`` is False.
 
-    A trust-region method is needed: with clearance, the first contact often loads a single ball
-    and leaves the Jacobian singular sideways until the shaft rolls onto a second ball.
+    The trust region is the fallback for the hard cases: with clearance, the first contact often
+    loads a single ball and leaves the Jacobian singular sideways until the shaft rolls onto a
+    second ball.  SimulationError when the residual stays above ``accept`` [N] (default 1e-6 of the
+    largest residual at x = 0, at least 1e-6 N).
     """
-    sol = sopt.least_squares(fun, x0, jac=jac, x_scale=scale, method="trf", xtol=tol, ftol=1e-15, gtol=1e-15,
-                             max_nfev=20000)
-    r = fun(sol.x)
     if accept is None:
         accept = 1e-6 * max(1.0, float(np.max(np.abs(fun(np.zeros_like(x0))))))
-    if not np.all(np.isfinite(sol.x)) or np.max(np.abs(r)) > accept:
-        raise SimulationError(f"static equilibrium not found (residual {np.max(np.abs(r)):.3g} N)")
-    return sol.x
+    x = _newton_steps(fun, jac, x0, scale, tol) if callable(jac) else None
+    if x is not None:
+        r = fun(x)
+        if not (np.all(np.isfinite(x)) and np.max(np.abs(r)) <= accept):
+            x = None
+    if x is None and not fallback:
+        raise SimulationError("static equilibrium not found (Newton's method did not converge)")
+    if x is None:
+        import scipy.optimize as sopt
+
+        x = sopt.least_squares(fun, x0, jac=jac, x_scale=scale, method="trf", xtol=tol, ftol=1e-15, gtol=1e-15,
+                               max_nfev=20000).x
+        r = fun(x)
+        if not np.all(np.isfinite(x)) or np.max(np.abs(r)) > accept:
+            raise SimulationError(f"static equilibrium not found (residual {np.max(np.abs(r)):.3g} N)")
+    return x
+
+
+def _newton_steps(fun, jac, x0, scale, tol, max_iter=50):
+    """Newton iterates x <- x - lam J(x)^-1 fun(x), the step capped at max(|x|, scale) and lam halved
+    (down to 2^-10) until |fun| decreases.  Returns the root once a step is below tol (tol scale +
+    |x|), or where |fun| stops decreasing at a step below 1e-9 (scale + |x|) (the rounding floor);
+    None where it does not converge (no decrease at a larger step, a singular Jacobian, non-finite
+    values, ``max_iter`` steps)."""
+    x = np.array(x0, dtype=np.float64)
+    r = fun(x)
+    nr = float(np.linalg.norm(r))
+    for _ in range(max_iter):
+        if not math.isfinite(nr):
+            return None
+        try:
+            dx = np.linalg.solve(jac(x), -r)
+        except np.linalg.LinAlgError:
+            return None
+        ndx = float(np.linalg.norm(dx))
+        if not math.isfinite(ndx):
+            return None
+        nx = float(np.linalg.norm(x))
+        cap = max(nx, scale)
+        if ndx > cap:  # a near-singular Jacobian (a shaft held by one ball): no step beyond |x|
+            dx *= cap / ndx
+            ndx = cap
+        lam = 1.0
+        while True:
+            xn = x + lam * dx
+            rn = fun(xn)
+            nn = float(np.linalg.norm(rn))
+            if nn < nr or lam <= 2.0 ** -10:
+                break
+            lam *= 0.5
+        if not nn < nr:
+            return x if ndx <= 1e-9 * (scale + nx) else None
+        x, r, nr = xn, rn, nn
+        if lam * ndx <= tol * (tol * scale + nx):
+            return x
+    return None
 
 
 def bearing_stiffness_matrix(sysa: SystemArrays, u0, rel=1e-3) -> np.ndarray:
