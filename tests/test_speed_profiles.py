@@ -19,10 +19,11 @@ from faultgen.physics.scenario import Scenario
 from faultgen.physics.simulate import (build_system, defect_events, integrate, inverse_rotation_time, rotation_time,
                                        simulate)
 
-#: sha256 of the x, y, ax, ay float64 bytes of Scenario(fault="outer", duration=0.05, seed=3) made by
-#: the code before speed tables existed (a git worktree of that commit): the constant-speed path
-#: must keep them.
-CONSTANT_SPEED_SHA256 = "962abf749aca4d116cb7722c12774dc11670b9a4e260328cfa82b74a4681d70b"
+#: sha256 of the x, y, ax, ay float64 bytes of Scenario(fault="outer", duration=0.05, seed=3): the
+#: constant-speed path must keep them.  Made by the code before speed tables existed (a git worktree
+#: of that commit), and again once the static equilibrium became Newton's method (decision 0061: the
+#: start state's last bits moved, speed tables untouched).
+CONSTANT_SPEED_SHA256 = "49381d238c76b52a06de5c51cd2a028c76490afdc348e598eacd742a8250664e"
 
 
 def _profile_file(tmp_path, text):
