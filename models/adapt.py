@@ -32,7 +32,6 @@ import hashlib
 import json
 import os
 import shutil
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -42,6 +41,7 @@ from faultgen.errors import FaultgenError, ParameterError, check_span
 
 from .artifacts import CONFIG_FILE, CNNModel, DiagnoserModel, FeatureModel, load_model
 from .data import FREQ_COLUMNS, RowBatch, apply_refine_speed, read_files, resolve_refine_speed
+from .progress import bar, logger
 from .windows import make_windows
 
 ADAPT_FILE = "adapt.json"
@@ -184,7 +184,7 @@ def adapt_run(run_dir, target, out_dir, target_part=None, channel: str | None = 
     (written whole, or not at all).  Returns the summary written to ``out_dir/adapt.json``."""
     from .sim2real.evaluate import saved_models
 
-    log = (lambda s: print(f"[faultgen adapt] {s}", file=sys.stderr, flush=True)) if progress else (lambda s: None)
+    log = logger("faultgen adapt", progress)
     run_dir, out_dir, target = Path(run_dir), Path(out_dir), Path(target)
     if not run_dir.is_dir():
         raise ParameterError("run", str(run_dir), "must be a training run folder (RUN/<model>/config.json)")
@@ -199,7 +199,7 @@ def adapt_run(run_dir, target, out_dir, target_part=None, channel: str | None = 
                             "a new folder")
     models = {n: load_model(run_dir / n) for n in names}
     batches, summary = {}, {"run": run_dir.name, "target": target.name, "target_part": part, "models": {}}
-    for n, m in models.items():  # read and adapt everything before writing anything
+    for n, m in bar(models.items(), "faultgen adapt", "model", progress):  # read and adapt everything before writing anything
         ch = channel or ("accel" if target.is_dir() else m.spec.channel)
         if ch not in batches:
             b = read_target(target, ch, part)

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 import time
 from pathlib import Path
 
@@ -35,6 +34,8 @@ import numpy as np
 import pandas as pd
 
 from faultgen.errors import FaultgenError, ParameterError
+
+from .progress import logger
 
 #: Row columns a regressor can be trained on (the spall widths are SI metres).
 TARGETS = ("rul_s", "time_s", "defect_width", "inner_defect_width", "ball_defect_width")
@@ -279,7 +280,7 @@ def train_regression(data_dir, target: str = "rul_s", model="gboost", out_dir="r
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ParameterError("seed", seed, "must be a non-negative integer")
     band = baselines.check_envelope_band(envelope_band or baselines.ENVELOPE_BAND)
-    log = (lambda m: print(f"[faultgen train] {m}", file=sys.stderr, flush=True)) if progress else (lambda m: None)
+    log = logger("faultgen train", progress)
     data_dir, out_dir = Path(data_dir), Path(out_dir)
     ds = open_dataset(data_dir)
     classes = manifest_classes(ds.manifest)

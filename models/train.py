@@ -29,6 +29,7 @@ from .classes import KIND_THRESHOLD, MULTILABEL, manifest_classes, resolve_mode
 from .data import (SPLITS, default_channel, drop_invisible, file_columns, load_manifest, manifest_fs, open_dataset,
                    read_split)
 from .metrics import evaluate_probabilities, jsonable, prob_columns
+from .progress import bar, logger
 from .windows import WindowSpec, make_windows
 
 DEFAULT_WINDOW = 2048
@@ -37,9 +38,7 @@ CNN_DEFAULTS = {"epochs": 30, "batch_size": 64, "lr": 1e-3, "patience": 5}
 
 
 def _log(progress):
-    if not progress:
-        return lambda *a: None
-    return lambda msg: print(f"[faultgen train] {msg}", file=sys.stderr, flush=True)
+    return logger("faultgen train", progress)
 
 
 def _split_summary(w) -> dict:
@@ -242,7 +241,7 @@ def train(data_dir, model="all", out_dir="runs/default", seed: int = 0, epochs: 
     out_dir.mkdir(parents=True, exist_ok=True)
     try:
         results, tables, edges, cnn_history = {}, {}, None, None
-        for name in names:
+        for name in bar(names, "faultgen train", "model", progress):
             log(f"{name}: training")
             m = new_model(name, spec, classes, mode, **(cnn_kw if name == "cnn" else
                                                          feature_kw if name in baselines.FEATURE_MODELS else {}))

@@ -31,13 +31,14 @@ import hashlib
 import json
 import math
 import shutil
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
 from faultgen.errors import FaultgenError, ParameterError
+
+from .progress import logger
 
 STATE_FILE = "twin.json"
 REPORT_FILE = "report.md"
@@ -58,9 +59,7 @@ WINDOW_S = 0.34
 
 
 def _log(progress):
-    if not progress:
-        return lambda msg: None
-    return lambda msg: print(f"[faultgen twin] {msg}", file=sys.stderr, flush=True)
+    return logger("faultgen twin", progress)
 
 
 def _sha(path) -> str:

@@ -384,3 +384,16 @@ def test_bad_cnn_setting_is_refused_before_anything_is_written(dataset, tmp_path
     with pytest.raises(ParameterError, match=field):
         train(dataset, model="all", out_dir=out, epochs=1, progress=False, **bad)
     assert not out.exists()
+
+
+def test_train_progress_bar_counts_the_models_and_changes_nothing(dataset, run, tmp_path, capsys):
+    """progress=True: a bar on stderr over the models trained (count, ETA) with the log lines above
+    it, nothing on stdout; every test metric equals the quiet run's."""
+    _, quiet = run
+    loud = train(dataset, model=["envelope", "logreg"], out_dir=tmp_path / "loud", seed=0, epochs=2, progress=True)
+    cap = capsys.readouterr()
+    assert cap.out == ""
+    assert "faultgen train: 100%" in cap.err and "2/2" in cap.err, cap.err[-500:]
+    assert "[faultgen train] logreg: training" in cap.err
+    for name in ("envelope", "logreg"):
+        assert _strip_timing(loud["models"][name]["test"]) == _strip_timing(quiet["models"][name]["test"])

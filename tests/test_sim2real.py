@@ -523,3 +523,20 @@ def test_tracks_calibrate_with_the_recorded_background_and_score_the_rest(tmp_pa
     assert rig.stat().st_mtime == 1_000_000 and rig.read_text() == "rig A\n"
     _calibrate(run, tmp_path / "97.parquet", rig)
     assert rig.read_text() == "rig B\n" and not list(tmp_path.glob("*.new"))
+
+
+def test_progress_bar_counts_every_model_and_changes_nothing(sim_run, fake_real, evaluated, tmp_path, capsys):
+    """progress=True: one bar on stderr over every saved model and the expert (count, ETA), the log
+    lines above it, nothing on stdout; the metrics equal those of the quiet run."""
+    out, quiet = evaluated
+    loud = evaluate_real(sim_run, fake_real, out_dir=tmp_path / "loud", dataset_dir=None, progress=True)
+    cap = capsys.readouterr()
+    n = len(quiet["models"])
+    assert cap.out == ""
+    assert "faultgen sim2real-eval: 100%" in cap.err and f"{n}/{n}" in cap.err, cap.err[-500:]
+    assert "[faultgen sim2real] expert:" in cap.err
+    assert jsonable_models(loud) == jsonable_models(quiet)
+
+
+def jsonable_models(m):
+    return json.dumps(m["models"], sort_keys=True, default=str)

@@ -33,6 +33,7 @@ from ..artifacts import CONFIG_FILE, MODEL_NAMES, DiagnoserModel, load_model
 from ..classes import HEALTHY
 from ..data import FREQ_COLUMNS, nominal_mask, refined_speed, resolve_refine_speed
 from ..metrics import THRESHOLD, classification_metrics, jsonable
+from ..progress import bar, logger
 from ..windows import WindowSpec, make_windows
 from .plots import PLOTS, plot_confusion_matrices, plot_envelope_spectra, plot_per_recording, plot_score_distributions
 from .rates import audit_rates, harmonize_rates, rows_to_batch
@@ -237,7 +238,7 @@ def evaluate_real(run_dir, realdata_dir, out_dir=None, models=None, dataset_dir=
     ``window``/``recording`` metrics, ``per_recording`` p_defect, ``other`` (rows of neither healthy nor outer) and
     ``rate_audit``.  Only for trusted run folders (joblib = pickle).
     """
-    log = (lambda msg: print(f"[faultgen sim2real] {msg}", file=sys.stderr, flush=True)) if progress else (lambda m: None)
+    log = logger("faultgen sim2real", progress)
     run_dir = Path(run_dir)
     speed_mode = resolve_refine_speed(refine_speed)
     if not run_dir.is_dir():
@@ -262,18 +263,19 @@ def evaluate_real(run_dir, realdata_dir, out_dir=None, models=None, dataset_dir=
     recscore = _record_scores(hrows)
 
     results, win_tables, cache = {}, {}, {}
-    for name in names:
-        m = load_model(run_dir / name)
-        log(f"{name}: {m.spec.window} samples at {m.spec.fs:g} Hz (trained on {m.spec.channel!r})")
+    # one bar over every model, the untrained expert last (its classes are the models')
+    for name in bar([*names, *([EXPERT] if expert else [])], "faultgen sim2real-eval", "model", progress):
+        if name == EXPERT:
+            fs_e = min(float(r["fs"]) for r in hrows if r.get("dataset") == "cwru") \
+                if any(r.get("dataset") == "cwru" for r in hrows) else min(float(r["fs"]) for r in hrows)
+            shortest = min(int(np.ceil(np.asarray(r["accel"]).size * fs_e / float(r["fs"]))) - 1 for r in hrows)
+            m = expert_model(fs_e, expert_window_s, shortest,
+                             classes=expert_classes([load_model(run_dir / n).classes for n in names]))
+            log(f"{EXPERT}: {m.spec.window} samples at {m.spec.fs:g} Hz, thresholds {m.est.thresholds_}")
+        else:
+            m = load_model(run_dir / name)
+            log(f"{name}: {m.spec.window} samples at {m.spec.fs:g} Hz (trained on {m.spec.channel!r})")
         results[name], win_tables[name] = _evaluate_one(name, m, hrows, groups, cache)
-    if expert:
-        fs_e = min(float(r["fs"]) for r in hrows if r.get("dataset") == "cwru") \
-            if any(r.get("dataset") == "cwru" for r in hrows) else min(float(r["fs"]) for r in hrows)
-        shortest = min(int(np.ceil(np.asarray(r["accel"]).size * fs_e / float(r["fs"]))) - 1 for r in hrows)
-        em = expert_model(fs_e, expert_window_s, shortest,
-                          classes=expert_classes([load_model(run_dir / n).classes for n in names]))
-        log(f"{EXPERT}: {em.spec.window} samples at {em.spec.fs:g} Hz, thresholds {em.est.thresholds_}")
-        results[EXPERT], win_tables[EXPERT] = _evaluate_one(EXPERT, em, hrows, groups, cache)
 
     recordings = []
     for r in hrows:
