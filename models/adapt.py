@@ -199,12 +199,12 @@ def adapt_run(run_dir, target, out_dir, target_part=None, channel: str | None = 
                             "a new folder")
     models = {n: load_model(run_dir / n) for n in names}
     batches, summary = {}, {"run": run_dir.name, "target": target.name, "target_part": part, "models": {}}
-    for n, m in bar(models.items(), "faultgen adapt", "model", progress):  # read and adapt everything before writing anything
-        ch = channel or ("accel" if target.is_dir() else m.spec.channel)
-        if ch not in batches:
-            b = read_target(target, ch, part)
-            batches[ch] = (apply_refine_speed(b, mode), content_sha256(b))
-        b, sha = batches[ch]
+    channels = {n: channel or ("accel" if target.is_dir() else m.spec.channel) for n, m in models.items()}
+    for ch in dict.fromkeys(channels.values()):  # read every target first: a bad one fails before any work
+        b = read_target(target, ch, part)
+        batches[ch] = (apply_refine_speed(b, mode), content_sha256(b))
+    for n, m in bar(models.items(), "faultgen adapt", "model", progress):  # adapt everything before writing anything
+        b, sha = batches[channels[n]]
         w = make_windows(b, m.spec, require_labels=False, classes=m.classes)
         info = adapt_model(m, w)
         summary["models"][n] = {**info, "target": target.name, "target_sha256": sha, "target_part": part,

@@ -16,6 +16,12 @@ def logger(command: str, enabled: bool):
     return lambda msg: tqdm.write(f"[{command}] {msg}", file=sys.stderr)
 
 
+#: A bar appears only after this many seconds [s]: a command refused at once on its input prints
+#: its one-line error and nothing else.
+BAR_DELAY_S = 1.0
+
+
 def bar(units, command: str, unit: str, enabled: bool):
     """A tqdm bar over ``units`` (a sized iterable) on stderr, or the bare iteration when not ``enabled``."""
-    return tqdm(units, desc=command, unit=unit, disable=not enabled, file=sys.stderr, dynamic_ncols=True)
+    return tqdm(units, desc=command, unit=unit, disable=not enabled, file=sys.stderr, dynamic_ncols=True,
+                delay=BAR_DELAY_S)

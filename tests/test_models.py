@@ -386,9 +386,10 @@ def test_bad_cnn_setting_is_refused_before_anything_is_written(dataset, tmp_path
     assert not out.exists()
 
 
-def test_train_progress_bar_counts_the_models_and_changes_nothing(dataset, run, tmp_path, capsys):
+def test_train_progress_bar_counts_the_models_and_changes_nothing(dataset, run, tmp_path, capsys, monkeypatch):
     """progress=True: a bar on stderr over the models trained (count, ETA) with the log lines above
     it, nothing on stdout; every test metric equals the quiet run's."""
+    monkeypatch.setattr("models.progress.BAR_DELAY_S", 0.0)  # shown at once, however fast the run
     _, quiet = run
     loud = train(dataset, model=["envelope", "logreg"], out_dir=tmp_path / "loud", seed=0, epochs=2, progress=True)
     cap = capsys.readouterr()

@@ -525,9 +525,11 @@ def test_tracks_calibrate_with_the_recorded_background_and_score_the_rest(tmp_pa
     assert rig.read_text() == "rig B\n" and not list(tmp_path.glob("*.new"))
 
 
-def test_progress_bar_counts_every_model_and_changes_nothing(sim_run, fake_real, evaluated, tmp_path, capsys):
+def test_progress_bar_counts_every_model_and_changes_nothing(sim_run, fake_real, evaluated, tmp_path, capsys,
+                                                              monkeypatch):
     """progress=True: one bar on stderr over every saved model and the expert (count, ETA), the log
     lines above it, nothing on stdout; the metrics equal those of the quiet run."""
+    monkeypatch.setattr("models.progress.BAR_DELAY_S", 0.0)  # shown at once, however fast the run
     out, quiet = evaluated
     loud = evaluate_real(sim_run, fake_real, out_dir=tmp_path / "loud", dataset_dir=None, progress=True)
     cap = capsys.readouterr()
