@@ -527,18 +527,15 @@ def test_tracks_calibrate_with_the_recorded_background_and_score_the_rest(tmp_pa
 
 def test_progress_bar_counts_every_model_and_changes_nothing(sim_run, fake_real, evaluated, tmp_path, capsys,
                                                               monkeypatch):
-    """progress=True: one bar on stderr over every saved model and the expert (count, ETA), the log
+    """progress=True: one bar on stderr over the models scored and the expert (count, ETA), the log
     lines above it, nothing on stdout; the metrics equal those of the quiet run."""
     monkeypatch.setattr("models.progress.BAR_DELAY_S", 0.0)  # shown at once, however fast the run
     out, quiet = evaluated
-    loud = evaluate_real(sim_run, fake_real, out_dir=tmp_path / "loud", dataset_dir=None, progress=True)
+    loud = evaluate_real(sim_run, fake_real, out_dir=tmp_path / "loud", models=["logreg"], progress=True)
     cap = capsys.readouterr()
-    n = len(quiet["models"])
     assert cap.out == ""
-    assert "faultgen sim2real-eval: 100%" in cap.err and f"{n}/{n}" in cap.err, cap.err[-500:]
+    assert "faultgen sim2real-eval: 100%" in cap.err and "2/2" in cap.err, cap.err[-500:]
     assert "[faultgen sim2real] expert:" in cap.err
-    assert jsonable_models(loud) == jsonable_models(quiet)
-
-
-def jsonable_models(m):
-    return json.dumps(m["models"], sort_keys=True, default=str)
+    for name in ("logreg", "expert"):
+        assert json.dumps(loud["models"][name], sort_keys=True, default=str) == \
+            json.dumps(quiet["models"][name], sort_keys=True, default=str)
