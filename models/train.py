@@ -37,10 +37,6 @@ DEFAULT_WINDOW = 2048
 CNN_DEFAULTS = {"epochs": 30, "batch_size": 64, "lr": 1e-3, "patience": 5}
 
 
-def _log(progress):
-    return logger("faultgen train", progress)
-
-
 def _split_summary(w) -> dict:
     rec = w.recordings
     first = {rid: lab for rid, lab in zip(w.recording_id[::-1], w.label[::-1])}
@@ -171,7 +167,7 @@ def train(data_dir, model="all", out_dir="runs/default", seed: int = 0, epochs: 
     names = _resolve_models(model)
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ParameterError("seed", seed, "must be a non-negative integer")
-    log = _log(progress)
+    log = logger("faultgen train", progress)
     data_dir, out_dir = Path(data_dir), Path(out_dir)
     from faultgen.io.parquet import check_output_dir
 

@@ -58,10 +58,6 @@ OUTER_ANGLE_DEG = (230.0, 310.0)
 WINDOW_S = 0.34
 
 
-def _log(progress):
-    return logger("faultgen twin", progress)
-
-
 def _sha(path) -> str:
     from faultgen.io.parquet import sha256_file
 
@@ -386,7 +382,7 @@ def twin(healthy, out, bearing: str | None = None, geometry: str | None = None, 
 
     from .train import _resolve_models, train
 
-    log = _log(progress)
+    log = logger("faultgen twin", progress)
     out = Path(out)
     # -- every input checked before anything is written ------------------------------------------------
     keys, bobj, btext = _machine_bearing(bearing, geometry)
